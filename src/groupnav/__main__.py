@@ -1,0 +1,5 @@
+import sys
+
+from groupnav.cli import main
+
+sys.exit(main())

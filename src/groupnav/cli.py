@@ -1,0 +1,64 @@
+"""The `groupnav` command line: one entry point, one subcommand per subsystem.
+
+Each subsystem owns its subcommands in its own ``cli`` module, which exposes
+``register(subparsers)``; the parser for each command sets ``func`` to a
+callable taking the parsed namespace and returning an exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from groupnav import __version__
+from groupnav.errors import GroupnavError
+
+# Modules whose ``register`` adds subcommands; a module that is not there yet is skipped.
+COMMAND_MODULES = (
+    "groupnav.data.cli",
+    "groupnav.predict.cli",
+    "groupnav.groups.cli",
+    "groupnav.sim.cli",
+    "groupnav.nav_cli",
+    "groupnav.demo",
+    "groupnav.bench.cli",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="groupnav",
+        description="Socially compliant crowd navigation by following social groups.",
+    )
+    parser.add_argument("--version", action="version", version=f"groupnav {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "func"):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except GroupnavError as exc:
+        print(f"groupnav: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("groupnav: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

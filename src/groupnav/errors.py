@@ -1,0 +1,9 @@
+"""User-facing errors: the CLI prints them without a traceback and exits 2."""
+
+
+class GroupnavError(Exception):
+    """A mistake in the user's input (file, flag, config) with a message saying how to fix it."""
+
+
+class DataFormatError(GroupnavError):
+    """A data file that does not follow its documented format; the message names FILE:LINE."""

@@ -1,0 +1,44 @@
+"""Shared fixtures: the real data sets are found through GROUPNAV_DATA, else tests skip."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+SKIP_MESSAGE = (
+    "real data sets not found: set GROUPNAV_DATA to a folder with eth_ucy/ and groups/ "
+    "(see README 'Data'; CI sets it to ../shared/data)"
+)
+
+
+def _data_root() -> Path | None:
+    value = os.environ.get("GROUPNAV_DATA")
+    if value and Path(value).is_dir():
+        return Path(value)
+    return None
+
+
+@pytest.fixture(scope="session")
+def data_root() -> Path:
+    root = _data_root()
+    if root is None:
+        pytest.skip(SKIP_MESSAGE)
+    return root
+
+
+@pytest.fixture(scope="session")
+def eth_ucy_dir(data_root: Path) -> Path:
+    path = data_root / "eth_ucy"
+    if not path.is_dir():
+        pytest.skip(SKIP_MESSAGE)
+    return path
+
+
+@pytest.fixture(scope="session")
+def groups_dir(data_root: Path) -> Path:
+    path = data_root / "groups"
+    if not path.is_dir():
+        pytest.skip(SKIP_MESSAGE)
+    return path
