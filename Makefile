@@ -6,6 +6,10 @@ STAMP := $(VENV)/.installed
 # The CPU build of torch that lies on this kind of machine's disk; a bare
 # `torch` requirement would pull a multi-GB CUDA build. Override if needed.
 TORCH_SPEC ?= torch==2.13.0
+# Data sets: the checkout's sibling shared/data when present (as in CI), else
+# whatever GROUPNAV_DATA says, else ./data.
+GROUPNAV_DATA ?= $(firstword $(wildcard $(CURDIR)/../shared/data) $(CURDIR)/data)
+export GROUPNAV_DATA
 
 .PHONY: demo test install clean
 

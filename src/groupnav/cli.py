@@ -55,6 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     except GroupnavError as exc:
         print(f"groupnav: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # Output piped into `head` and the like: not an error of ours.
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("groupnav: interrupted", file=sys.stderr)
         return 130

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 
 from groupnav.errors import GroupnavError
 from groupnav.report import print_json
@@ -52,6 +53,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in available]
     if unknown:
         raise GroupnavError(f"unknown benchmark suite(s) {', '.join(unknown)}; valid: {', '.join(available)}")
+    if args.data_dir:
+        # Suites find data the way every command does; --data-dir applies to all of them.
+        os.environ["GROUPNAV_DATA"] = args.data_dir
     results = run_suites(names)
     if args.json:
         print_json(results)
@@ -65,5 +69,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("bench", help="run speed and memory benchmarks")
     p.add_argument("--only", help="comma-separated suites (default: all available)")
+    p.add_argument("--data-dir", help="data root for suites that read data sets (default: $GROUPNAV_DATA, else ./data)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=_cmd_bench)

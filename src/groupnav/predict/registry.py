@@ -1,28 +1,38 @@
 """Predictor names on the command line and how to build each one.
 
 Neural models register here too, with a factory that loads a checkpoint (the
-shipped one when ``checkpoint`` is None).
+shipped one for the split when ``checkpoint`` is None).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 from groupnav.errors import GroupnavError
 from groupnav.predict.base import Predictor
 from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
 
-# factory(split, checkpoint) -> Predictor; baselines ignore both.
-Factory = Callable[[str | None, str | None], Predictor]
 
-MODELS: dict[str, Factory] = {
-    "linear": lambda split, checkpoint: LinearPredictor(),
-    "cv": lambda split, checkpoint: ConstantVelocityPredictor(),
-    "cv-s": lambda split, checkpoint: NoisyHeadingCVPredictor(),
+@dataclass(frozen=True)
+class ModelSpec:
+    factory: Callable[[str | None, str | None], Predictor]  # (split, checkpoint) -> Predictor
+    uses_goals: bool = False
+    description: str = ""
+
+
+MODELS: dict[str, ModelSpec] = {
+    "linear": ModelSpec(lambda split, ckpt: LinearPredictor(), description="least-squares line through the observation"),
+    "cv": ModelSpec(lambda split, ckpt: ConstantVelocityPredictor(), description="constant velocity, deterministic"),
+    "cv-s": ModelSpec(lambda split, ckpt: NoisyHeadingCVPredictor(), description="constant velocity, heading noise 25°"),
 }
 
 
-def build_predictor(name: str, split: str | None = None, checkpoint: str | None = None) -> Predictor:
+def model_spec(name: str) -> ModelSpec:
     if name not in MODELS:
         raise GroupnavError(f"unknown model {name!r}; valid: {', '.join(MODELS)}")
-    return MODELS[name](split, checkpoint)
+    return MODELS[name]
+
+
+def build_predictor(name: str, split: str | None = None, checkpoint: str | None = None) -> Predictor:
+    return model_spec(name).factory(split, checkpoint)

@@ -1,0 +1,129 @@
+"""The paper's Table I layout: models × ETH/HOTEL/UNIV/ZARA1/ZARA2/AVG, ADE/FDE in metres.
+
+Our rows are measured by ``evaluate_split``; reference rows are the published
+figures of design.md §3, always labelled as such.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from tqdm import tqdm
+
+from groupnav.data.splits import SPLITS, load_split
+from groupnav.data.windows import WindowConfig
+from groupnav.eval.prediction import average_over_splits, evaluate_predictor
+from groupnav.predict.registry import build_predictor
+
+SPLIT_TITLES = {"eth": "ETH", "hotel": "HOTEL", "univ": "UNIV", "zara1": "ZARA1", "zara2": "ZARA2"}
+REDUCTION_TITLES = {"k1": "K=1", "scene_min": "best of {k}, scene-min", "per_ped": "best of {k}, per-ped min"}
+
+# Published figures, 8 → 8, K = 20 scene-min unless the label says otherwise (design.md §3).
+REFERENCE_ROWS_8: list[tuple[str, dict[str, tuple[float, float]]]] = [
+    ("Linear (SGAN paper)", {"eth": (0.84, 1.60), "hotel": (0.35, 0.60), "univ": (0.56, 1.01), "zara1": (0.41, 0.74), "zara2": (0.53, 0.95), "avg": (0.54, 0.98)}),
+    ("Constant velocity, deterministic", {"eth": (0.67, 1.36), "hotel": (0.26, 0.48), "univ": (0.31, 0.67), "zara1": (0.25, 0.54), "zara2": (0.21, 0.45), "avg": (0.34, 0.70)}),
+    ("SGAN 20V-20, paper", {"eth": (0.61, 1.22), "hotel": (0.48, 0.95), "univ": (0.36, 0.75), "zara1": (0.21, 0.42), "zara2": (0.27, 0.54), "avg": (0.39, 0.78)}),
+    ("SGAN 20V-20, released models", {"eth": (0.58, 1.14), "hotel": (0.36, 0.71), "univ": (0.34, 0.70), "zara1": (0.21, 0.41), "zara2": (0.21, 0.43), "avg": (0.34, 0.68)}),
+    ("SGAN 20V-20, released models, per-ped min", {"eth": (0.49, 0.95), "hotel": (0.27, 0.53), "univ": (0.17, 0.31), "zara1": (0.13, 0.23), "zara2": (0.13, 0.24), "avg": (0.24, 0.45)}),
+    ("Navi-GAN (Group-Navi paper)", {"avg": (0.62, 1.02)}),
+    ("Group-Navi GAN (paper; oracle goal)", {"eth": (1.33, 1.98), "hotel": (0.39, 0.93), "univ": (0.29, 0.68), "zara1": (0.21, 0.40), "zara2": (0.30, 0.85), "avg": (0.50, 0.96)}),
+]
+
+
+def evaluate_split(
+    model: str,
+    split: str | None,
+    config: WindowConfig,
+    num_samples: int,
+    seed: int,
+    goal_mode: str,
+    data_dir: str | os.PathLike | None = None,
+    windows=None,
+    checkpoint: str | None = None,
+) -> dict:
+    """One model on one split's test part (or on ``windows``): the ``predict eval`` JSON."""
+    if windows is None:
+        windows = load_split(split, "test", config, data_dir)
+    predictor = build_predictor(model, split, checkpoint)
+    sums = evaluate_predictor(predictor, windows, num_samples, goal_mode, np.random.default_rng(seed))
+    return {
+        "model": model,
+        "split": split,
+        "obs_len": config.obs_len,
+        "pred_len": config.pred_len,
+        "samples": num_samples if predictor.stochastic else 1,
+        "goal": goal_mode,
+        "sequences": sums.sequences,
+        "peds": sums.peds,
+        **sums.means(),
+    }
+
+
+def build_table(
+    models: list[str],
+    config: WindowConfig,
+    num_samples: int = 20,
+    seed: int = 0,
+    goal_modes: dict[str, list[str]] | None = None,
+    data_dir: str | os.PathLike | None = None,
+    progress: bool = True,
+) -> dict:
+    """Every model on every split; deterministic models give one row, stochastic ones
+    a K = 1, a scene-min and a per-ped row; goal-conditioned ones a block per goal mode."""
+    goal_modes = goal_modes or {}
+    windows = {s: load_split(s, "test", config, data_dir) for s in SPLITS}
+    jobs = [(m, g, s) for m in models for g in goal_modes.get(m, ["none"]) for s in SPLITS]
+    results: dict[tuple[str, str], dict[str, dict]] = {}
+    for model, goal, split in tqdm(jobs, desc="table", disable=not progress, leave=False):
+        results.setdefault((model, goal), {})[split] = evaluate_split(
+            model, split, config, num_samples, seed, goal, windows=windows[split]
+        )
+    rows = []
+    for (model, goal), per_split in results.items():
+        stochastic = next(iter(per_split.values()))["samples"] > 1
+        avg = average_over_splits(per_split)
+        for reduction in ("k1", "scene_min", "per_ped") if stochastic else ("k1",):
+            rows.append({
+                "source": "ours",
+                "model": model,
+                "goal": goal,
+                "metric": reduction,
+                "samples": num_samples if stochastic else 1,
+                "splits": {s: per_split[s][reduction] for s in SPLITS},
+                "avg": avg[reduction],
+            })
+    reference = []
+    if config.obs_len == 8 and config.pred_len == 8:
+        for label, figures in REFERENCE_ROWS_8:
+            reference.append({
+                "source": "reference",
+                "model": label,
+                "splits": {s: ({"ade": figures[s][0], "fde": figures[s][1]} if s in figures else None) for s in SPLITS},
+                "avg": {"ade": figures["avg"][0], "fde": figures["avg"][1]},
+            })
+    return {"obs_len": config.obs_len, "pred_len": config.pred_len, "samples": num_samples, "seed": seed, "rows": rows, "reference": reference}
+
+
+def _cell(figure: dict | None) -> str:
+    return "—" if figure is None else f"{figure['ade']:.2f} / {figure['fde']:.2f}"
+
+
+def table_markdown(table: dict) -> str:
+    header = ["source", "model", "metric", *SPLIT_TITLES.values(), "AVG"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
+    for row in table["rows"]:
+        metric = REDUCTION_TITLES[row["metric"]].format(k=row["samples"])
+        if row["goal"] != "none":
+            metric += f", goal {row['goal']}"
+        cells = [_cell(row["splits"][s]) for s in SPLITS] + [_cell(row["avg"])]
+        lines.append("| " + " | ".join(["**ours**", row["model"], metric, *cells]) + " |")
+    for row in table["reference"]:
+        cells = [_cell(row["splits"][s]) for s in SPLITS] + [_cell(row["avg"])]
+        lines.append("| " + " | ".join(["reference", row["model"], "published", *cells]) + " |")
+    title = (
+        f"ADE / FDE in metres, {table['obs_len']} → {table['pred_len']} steps of 0.4 s, "
+        f"seed {table['seed']}. **ours** = measured by `groupnav predict table`; "
+        "reference = published figures (design.md §3), not measured here."
+    )
+    return title + "\n\n" + "\n".join(lines) + "\n"

@@ -1,0 +1,125 @@
+"""``groupnav predict eval`` and ``groupnav predict table``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from groupnav.data.cli import add_data_dir_option
+from groupnav.data.splits import SPLITS, check_split
+from groupnav.data.windows import WindowConfig, load_windows
+from groupnav.errors import GroupnavError
+from groupnav.eval.prediction import GOAL_MODES
+from groupnav.eval.tables import SPLIT_TITLES, build_table, evaluate_split, table_markdown
+from groupnav.predict.registry import MODELS, model_spec
+from groupnav.report import markdown_table, print_json
+
+DEFAULT_TABLE_MODELS = "linear,cv,cv-s"
+
+
+def _window_config(args: argparse.Namespace) -> WindowConfig:
+    try:
+        return WindowConfig(obs_len=args.obs_len, pred_len=args.pred_len)
+    except ValueError as exc:
+        raise GroupnavError(str(exc).replace("WindowConfig.", "--").replace("_", "-")) from None
+
+
+def _goal_mode(model: str, requested: str | None) -> str:
+    """Goal-conditioned models default to the honest CV goal; others take none."""
+    uses_goals = model_spec(model).uses_goals
+    if requested is None:
+        return "cv" if uses_goals else "none"
+    if not uses_goals and requested != "none":
+        raise GroupnavError(f"model {model!r} takes no goal; --goal must be 'none' for it")
+    if uses_goals and requested == "none":
+        raise GroupnavError(f"model {model!r} is goal-conditioned; use --goal oracle or --goal cv")
+    return requested
+
+
+def _print_eval(result: dict) -> None:
+    where = result["split"] or ", ".join(result["files"])
+    print(
+        f"{result['model']} on {where}: {result['sequences']} sequences, {result['peds']} pedestrians, "
+        f"{result['obs_len']} → {result['pred_len']} steps, goal {result['goal']}"
+    )
+    rows = [["K=1", result["k1"]]]
+    if result["samples"] > 1:
+        rows += [[f"best of {result['samples']}, scene-min", result["scene_min"]],
+                 [f"best of {result['samples']}, per-ped min", result["per_ped"]]]
+    print(markdown_table(["metric", "ADE (m)", "FDE (m)"], [[n, f"{m['ade']:.3f}", f"{m['fde']:.3f}"] for n, m in rows]))
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    if (args.split is None) == (not args.test_file):
+        raise GroupnavError("give exactly one of --split S or --test-file F [F ...]")
+    if args.samples < 1:
+        raise GroupnavError(f"--samples must be >= 1, got {args.samples}")
+    config = _window_config(args)
+    goal = _goal_mode(args.model, args.goal)
+    if args.split is not None:
+        result = evaluate_split(args.model, check_split(args.split), config, args.samples, args.seed, goal,
+                                data_dir=args.data_dir, checkpoint=args.checkpoint)
+    else:
+        windows = load_windows(args.test_file, config)
+        if windows.num_windows == 0:
+            raise GroupnavError(
+                f"no window of {config.seq_len} consecutive frames with >= {config.min_peds} full-length "
+                f"pedestrians in {', '.join(args.test_file)}"
+            )
+        result = evaluate_split(args.model, None, config, args.samples, args.seed, goal,
+                                windows=windows, checkpoint=args.checkpoint)
+        result["files"] = [str(Path(f)) for f in args.test_file]
+    if args.json:
+        print_json(result)
+    else:
+        _print_eval(result)
+    return 0
+
+
+def _cmd_table(args: argparse.Namespace) -> int:
+    models = [m.strip() for m in args.models.split(",") if m.strip()]
+    config = _window_config(args)
+    goal_modes = {m: ["oracle", "cv"] for m in models if model_spec(m).uses_goals}
+    table = build_table(models, config, args.samples, args.seed, goal_modes, args.data_dir, progress=not args.json)
+    text = table_markdown(table)
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(f"# Table I: trajectory prediction on ETH/UCY\n\nRegenerate with "
+                       f"`groupnav predict table --models {args.models} --pred-len {args.pred_len} --out {args.out}`.\n\n{text}")
+    if args.json:
+        print_json(table)
+    else:
+        print(text)
+        if args.out:
+            print(f"written to {args.out}")
+    return 0
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    add_data_dir_option(p)
+    p.add_argument("--obs-len", type=int, default=8, help="observed steps of 0.4 s (default 8)")
+    p.add_argument("--pred-len", type=int, default=8, help="predicted steps of 0.4 s (default 8)")
+    p.add_argument("--samples", type=int, default=20, help="K samples for best-of-K (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampling generator (default 0)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    predict = subparsers.add_parser("predict", help="trajectory predictors: evaluate, tabulate")
+    sub = predict.add_subparsers(dest="predict_command", metavar="SUBCOMMAND", required=True)
+
+    ev = sub.add_parser("eval", help="ADE/FDE of one model on one split or on your own files")
+    ev.add_argument("--model", required=True, help=f"one of: {', '.join(MODELS)}")
+    ev.add_argument("--split", help=f"leave-one-out split: {', '.join(SPLITS)}")
+    ev.add_argument("--test-file", nargs="+", metavar="F", help="Social GAN format files to evaluate on instead of a split")
+    ev.add_argument("--goal", choices=GOAL_MODES, help="goal protocol for goal-conditioned models (default cv)")
+    ev.add_argument("--checkpoint", help="model checkpoint (default: the shipped one, for neural models)")
+    _add_common(ev)
+    ev.set_defaults(func=_cmd_eval)
+
+    tb = sub.add_parser("table", help=f"the paper's Table I layout over {'/'.join(SPLIT_TITLES.values())}/AVG")
+    tb.add_argument("--models", default=DEFAULT_TABLE_MODELS, help=f"comma-separated (default {DEFAULT_TABLE_MODELS})")
+    tb.add_argument("--out", help="also write the markdown table here, e.g. docs/results/table1.md")
+    _add_common(tb)
+    tb.set_defaults(func=_cmd_table)

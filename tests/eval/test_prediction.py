@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+
+from groupnav.eval.prediction import average_over_splits, error_sums
+
+
+def test_scene_min_and_per_ped_differ_on_hand_made_case():
+    # One window, two pedestrians, one step; errors per (sample, ped):
+    # sample 0: ped A 0, ped B 4 (sum 4); sample 1: ped A 3, ped B 0 (sum 3).
+    future = np.zeros((1, 2, 1, 2))
+    samples = np.zeros((2, 1, 2, 1, 2))
+    samples[0, 0, 1, 0, 0] = 4.0
+    samples[1, 0, 0, 0, 1] = 3.0
+    m = error_sums(samples, future, np.ones((1, 2), bool)).means()
+    assert m["k1"] == {"ade": 2.0, "fde": 2.0}
+    assert m["scene_min"] == {"ade": 1.5, "fde": 1.5}  # sample 1 for the whole scene
+    assert m["per_ped"] == {"ade": 0.0, "fde": 0.0}  # each ped picks its own sample
+
+
+def test_ade_averages_steps_fde_takes_last_and_padding_is_ignored():
+    future = np.zeros((1, 3, 2, 2))
+    samples = np.zeros((1, 1, 3, 2, 2))
+    samples[0, 0, 0, :, 0] = [1.0, 3.0]  # ped 0: errors 1 and 3
+    samples[0, 0, 2] = 100.0  # padding slot
+    sums = error_sums(samples, future, np.array([[True, True, False]]))
+    assert sums.peds == 2 and sums.sequences == 1
+    assert sums.means()["k1"] == {"ade": 1.0, "fde": 1.5}
+
+
+def test_scene_min_chooses_ade_and_fde_independently():
+    future = np.zeros((1, 1, 2, 2))
+    samples = np.zeros((2, 1, 1, 2, 2))
+    samples[0, 0, 0, :, 0] = [0.0, 4.0]  # ADE 2, FDE 4
+    samples[1, 0, 0, :, 0] = [3.0, 0.0]  # ADE 1.5, FDE 0
+    samples[1, 0, 0, 0, 0] = 3.0
+    m = error_sums(samples, future, np.ones((1, 1), bool)).means()["scene_min"]
+    assert m == {"ade": 1.5, "fde": 0.0}
+
+
+def test_shape_check_and_average():
+    with pytest.raises(ValueError, match="samples must be"):
+        error_sums(np.zeros((1, 2, 2, 2)), np.zeros((1, 2, 2, 2)), np.ones((1, 2), bool))
+    per_split = {"a": {"k1": {"ade": 1.0, "fde": 2.0}}, "b": {"k1": {"ade": 3.0, "fde": 4.0}}}
+    assert average_over_splits(per_split) == {"k1": {"ade": 2.0, "fde": 3.0}}
