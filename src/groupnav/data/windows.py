@@ -96,7 +96,7 @@ class Windows:
         )
 
 
-def _ragged_arange(counts: np.ndarray) -> np.ndarray:
+def ragged_arange(counts: np.ndarray) -> np.ndarray:
     """Concatenation of ``arange(c)`` for each count ``c``, without a Python loop."""
     total = int(counts.sum())
     if total == 0:
@@ -141,7 +141,7 @@ def window_file(data: TrajectoryFile, config: WindowConfig = WindowConfig()) -> 
     seq_len = config.seq_len
     n_starts = np.maximum(run_len - seq_len + 1, 0)
 
-    offset = _ragged_arange(n_starts)
+    offset = ragged_arange(n_starts)
     row0 = np.repeat(run_start, n_starts) + offset  # first row of each (window, ped) pair
     start = f_sorted[row0]
     pair_ped = p_sorted[row0]
@@ -159,7 +159,7 @@ def window_file(data: TrajectoryFile, config: WindowConfig = WindowConfig()) -> 
 
     num_windows = len(starts)
     width = int(counts.max(initial=0))
-    slot = _ragged_arange(counts)
+    slot = ragged_arange(counts)
     win = np.repeat(np.arange(num_windows), counts)
 
     traj = np.zeros((num_windows, width, seq_len, 2))

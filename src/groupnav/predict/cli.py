@@ -96,6 +96,25 @@ def _cmd_table(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from groupnav.predict.training import load_train_config, train
+
+    config = load_train_config(
+        args.config, args.set or [], model=args.model, split=check_split(args.split),
+        max_minutes=args.max_minutes, seed=args.seed, device=args.device,
+    )
+    out = args.out or f"runs/{config.model}_{config.split}_{config.obs_len}_{config.pred_len}"
+    summary = train(config, out, resume=args.resume, data_dir=args.data_dir, progress=not args.json)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['status']} after {summary['iterations']}/{summary['total_iterations']} iterations "
+              f"in {summary['elapsed_s'] / 60:.1f} min ({summary['iterations_per_s']:.2f} it/s on {summary['device']}); "
+              f"best validation {summary['best_val']}")
+        print(f"best: {summary['best_checkpoint']}\nlast: {summary['last_checkpoint']} (continue with --resume)")
+    return 0
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     add_data_dir_option(p)
     p.add_argument("--obs-len", type=int, default=8, help="observed steps of 0.4 s (default 8)")
@@ -117,6 +136,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--checkpoint", help="model checkpoint (default: the shipped one, for neural models)")
     _add_common(ev)
     ev.set_defaults(func=_cmd_eval)
+
+    tr = sub.add_parser("train", help="train a neural predictor on a split's train files")
+    tr.add_argument("--model", required=True, choices=["sgan", "sgan-p"])
+    tr.add_argument("--split", required=True, help=f"leave-one-out split: {', '.join(SPLITS)}")
+    tr.add_argument("--config", help="TOML file of TrainConfig keys, with a [model] table for the architecture")
+    tr.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key (model.KEY for the architecture); repeatable")
+    tr.add_argument("--out", help="run folder (default runs/MODEL_SPLIT_OBS_PRED)")
+    tr.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    tr.add_argument("--max-minutes", type=float, help="stop cleanly after this much wall time (resume later)")
+    tr.add_argument("--seed", type=int, help="seed (default 0)")
+    tr.add_argument("--device", help="auto (default: CUDA when present), cpu, cuda")
+    tr.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_data_dir_option(tr)
+    tr.set_defaults(func=_cmd_train)
 
     tb = sub.add_parser("table", help=f"the paper's Table I layout over {'/'.join(SPLIT_TITLES.values())}/AVG")
     tb.add_argument("--models", default=DEFAULT_TABLE_MODELS, help=f"comma-separated (default {DEFAULT_TABLE_MODELS})")

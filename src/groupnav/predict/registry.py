@@ -21,10 +21,21 @@ class ModelSpec:
     description: str = ""
 
 
+def _neural(model: str) -> Callable[[str | None, str | None], Predictor]:
+    def factory(split: str | None, checkpoint: str | None) -> Predictor:
+        from groupnav.predict.neural import load_predictor  # torch only when a neural model is used
+
+        return load_predictor(model, split, checkpoint)
+
+    return factory
+
+
 MODELS: dict[str, ModelSpec] = {
     "linear": ModelSpec(lambda split, ckpt: LinearPredictor(), description="least-squares line through the observation"),
     "cv": ModelSpec(lambda split, ckpt: ConstantVelocityPredictor(), description="constant velocity, deterministic"),
     "cv-s": ModelSpec(lambda split, ckpt: NoisyHeadingCVPredictor(), description="constant velocity, heading noise 25°"),
+    "sgan": ModelSpec(_neural("sgan"), description="Social GAN 20V (no pooling)"),
+    "sgan-p": ModelSpec(_neural("sgan-p"), description="Social GAN 20VP (pool_net at the end of observation)"),
 }
 
 

@@ -1,0 +1,97 @@
+"""Neural predictors behind the ``Predictor`` interface, and their shipped weights."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from groupnav.errors import GroupnavError
+from groupnav.predict.base import Predictor
+from groupnav.predict.batching import make_batch
+from groupnav.predict.checkpoint import load_checkpoint
+from groupnav.predict.sgan import SGANConfig, SGANDiscriminator, SGANGenerator, integrate
+
+WEIGHTS_DIR = Path(__file__).parent / "weights"
+
+# CLI name → architecture overrides on top of the dataclass defaults.
+PRESETS: dict[str, dict] = {
+    "sgan": {"pooling": "none"},  # Social GAN 20V
+    "sgan-p": {"pooling": "pool_net"},  # Social GAN 20VP
+}
+
+
+def model_config(model: str, overrides: dict | None = None) -> SGANConfig:
+    if model not in PRESETS:
+        raise GroupnavError(f"unknown neural model {model!r}; valid: {', '.join(PRESETS)}")
+    try:
+        return SGANConfig(**{**PRESETS[model], **(overrides or {})})
+    except TypeError as exc:
+        raise GroupnavError(f"model config: {exc}") from None
+    except ValueError as exc:
+        raise GroupnavError(str(exc)) from None
+
+
+def build_networks(config: SGANConfig) -> tuple[SGANGenerator, SGANDiscriminator]:
+    return SGANGenerator(config), SGANDiscriminator(config)
+
+
+def data_protocol(split: str | None, obs_len: int, pred_len: int) -> dict:
+    """What a checkpoint must agree with to be evaluated on a split."""
+    return {"dataset": "eth_ucy", "split": split, "obs_len": obs_len, "pred_len": pred_len, "skip": 1, "min_peds": 2}
+
+
+def shipped_weights(model: str, split: str, obs_len: int = 8, pred_len: int = 8) -> Path:
+    return WEIGHTS_DIR / f"{model}_{split}_{obs_len}_{pred_len}.pt"
+
+
+class GeneratorPredictor(Predictor):
+    """Any trained generator; samples are drawn with a torch generator seeded from ``rng``."""
+
+    stochastic = True
+
+    def __init__(self, name: str, generator: SGANGenerator, device: str = "cpu") -> None:
+        self.name = name
+        self.generator = generator.eval().to(device)
+        self.device = device
+        self.config = generator.config
+
+    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None):
+        c = self.config
+        if obs.shape[-2] != c.obs_len or pred_len != c.pred_len:
+            raise GroupnavError(
+                f"{self.name} was trained for {c.obs_len} → {c.pred_len} steps, asked for {obs.shape[-2]} → {pred_len}"
+            )
+        torch_gen = None
+        if rng is not None:
+            torch_gen = torch.Generator(device=self.device).manual_seed(int(rng.integers(2**62)))
+        batch = make_batch(obs, mask, c.obs_len, self.device, with_future=False, goals=goals)
+        with torch.no_grad():
+            positions = integrate(self.generator(batch, num_samples, torch_gen), batch.obs[:, -1])
+        out = np.zeros((num_samples, *mask.shape, pred_len, 2))
+        out[:, mask] = positions.cpu().numpy()
+        return out
+
+
+def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike | None = None) -> GeneratorPredictor:
+    """A trained model: ``checkpoint`` if given, else the shipped weights for ``split``."""
+    if checkpoint is None:
+        if split is None:
+            raise GroupnavError(f"model {model!r} needs --checkpoint when evaluated on your own files")
+        checkpoint = shipped_weights(model, split)
+        if not checkpoint.is_file():
+            raise GroupnavError(
+                f"no shipped {model} weights for split {split!r} ({checkpoint.name}); train them with "
+                f"`groupnav predict train --model {model} --split {split}` and pass --checkpoint"
+            )
+    state = load_checkpoint(checkpoint, model_type=model)
+    if split is not None and state["data_protocol"].get("split") not in (split, None):
+        raise GroupnavError(
+            f"checkpoint {checkpoint} was trained for split {state['data_protocol']['split']!r}, "
+            f"not {split!r}: its test scene was in that model's training data"
+        )
+    generator, _ = build_networks(model_config(model, state["model_config"]))
+    generator.load_state_dict(state["generator"])
+    return GeneratorPredictor(model, generator)

@@ -1,0 +1,284 @@
+"""One training loop for every neural predictor (adversarial, variety loss, L2).
+
+Seeded and resumable: the batch order of epoch e is a permutation drawn from
+``(seed, e)``, and the noise generator's state is checkpointed, so an
+interrupted run continues exactly where it stopped. ``last.pt`` (everything,
+for ``--resume``) and ``best.pt`` (networks only, selected on the split's
+validation files) are written atomically; ``log.jsonl`` gets one line per
+validation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from groupnav.data.splits import check_split, load_split
+from groupnav.data.windows import WindowConfig
+from groupnav.errors import GroupnavError
+from groupnav.eval.prediction import evaluate_predictor
+from groupnav.predict.batching import make_batch
+from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
+from groupnav.predict.losses import smoothed_bce, variety_loss
+from groupnav.predict.neural import GeneratorPredictor, build_networks, data_protocol, model_config
+from groupnav.predict.sgan import integrate
+
+
+@dataclass
+class TrainConfig:
+    """Training settings; defaults reproduce the released Social GAN 20V recipe (design.md §4)."""
+
+    model: str = "sgan"  # sgan (20V) or sgan-p (20VP)
+    split: str = "eth"  # leave-one-out split: its test scene is never seen
+    obs_len: int = 8
+    pred_len: int = 8
+    batch_size: int = 64  # windows (scenes) per batch
+    epochs: int = 200
+    lr_g: float = 1e-4
+    lr_d: float = 1e-3
+    clip_g: float = 2.0  # gradient-norm clip of the generator (0: off)
+    clip_d: float = 0.0  # gradient-norm clip of the discriminator (0: off)
+    d_steps: int = 1  # discriminator steps per generator step
+    best_k: int = 20  # samples of the variety loss
+    l2_weight: float = 1.0
+    adv_weight: float = 1.0  # 0 trains without the discriminator
+    eval_every: int = 250  # iterations between validations and checkpoints
+    val_samples: int = 20
+    select_metric: str = "scene_min_ade"  # validation figure that picks best.pt (lower is better)
+    seed: int = 0
+    device: str = "auto"  # auto: CUDA when present
+    threads: int = 0  # torch CPU threads (0: torch's default)
+    max_minutes: float = 0.0  # wall-clock budget (0: none); the run stops cleanly and can resume
+    model_overrides: dict = field(default_factory=dict)  # architecture keys (SGANConfig)
+
+    def __post_init__(self) -> None:
+        reductions = {"k1", "scene_min", "per_ped"}
+        head, _, tail = self.select_metric.rpartition("_")
+        if head not in reductions or tail not in ("ade", "fde"):
+            raise GroupnavError(f"select_metric must be <k1|scene_min|per_ped>_<ade|fde>, got {self.select_metric!r}")
+        for name in ("batch_size", "epochs", "best_k", "eval_every", "d_steps", "val_samples"):
+            if getattr(self, name) < 1:
+                raise GroupnavError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+
+def _coerce(name: str, raw: str, kind: type):
+    try:
+        if kind is bool:
+            if raw.lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            return raw.lower() in ("true", "1")
+        return kind(raw)
+    except ValueError:
+        raise GroupnavError(f"--set {name}={raw}: expected a {kind.__name__}") from None
+
+
+def load_train_config(path: str | os.PathLike | None = None, overrides: list[str] = (), **explicit) -> TrainConfig:
+    """Defaults, then the TOML file (top-level keys; ``[model]`` for architecture), then
+    ``--set key=value`` overrides (``model.key=value`` for architecture), then explicit flags."""
+    values: dict = {}
+    known = {f.name: f for f in fields(TrainConfig)}
+    if path is not None:
+        path = Path(path)
+        try:
+            values = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise GroupnavError(f"config file {path} does not exist") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise GroupnavError(f"{path}: invalid TOML: {exc}") from None
+        model_table = values.pop("model", {})
+        values["model_overrides"] = dict(model_table) if isinstance(model_table, dict) else {}
+        for key in values:
+            if key not in known:
+                raise GroupnavError(f"{path}: unknown key {key!r}; valid: {', '.join(k for k in known if k != 'model_overrides')}, [model]")
+    values.setdefault("model_overrides", {})
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise GroupnavError(f"--set expects key=value, got {item!r}")
+        if key.startswith("model."):
+            values["model_overrides"][key[6:]] = _parse_scalar(raw)
+        elif key in known and key != "model_overrides":
+            values[key] = _coerce(key, raw, type(known[key].default))
+        else:
+            raise GroupnavError(f"--set: unknown key {key!r}")
+    values.update({k: v for k, v in explicit.items() if v is not None})
+    config = TrainConfig(**values)
+    model_config(config.model, config.model_overrides)  # fail early on bad architecture keys
+    check_split(config.split)
+    return config
+
+
+def _parse_scalar(raw: str):
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+def _epoch_order(seed: int, epoch: int, n: int) -> np.ndarray:
+    return np.random.default_rng([seed, epoch]).permutation(n)
+
+
+class TrainingDiverged(GroupnavError):
+    pass
+
+
+def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
+          data_dir: str | os.PathLike | None = None, progress: bool = True) -> dict:
+    """Train; returns a summary with the best validation metrics and timing."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if config.threads > 0:
+        torch.set_num_threads(config.threads)
+    device = resolve_device(config.device)
+    torch.manual_seed(config.seed)
+    windows_cfg = WindowConfig(obs_len=config.obs_len, pred_len=config.pred_len)
+    train_set = load_split(config.split, "train", windows_cfg, data_dir)
+    val_set = load_split(config.split, "val", windows_cfg, data_dir)
+    arch = model_config(config.model, {**config.model_overrides, "obs_len": config.obs_len, "pred_len": config.pred_len})
+    generator, discriminator = build_networks(arch)
+    generator.to(device)
+    discriminator.to(device)
+    opt_g = torch.optim.Adam(generator.parameters(), lr=config.lr_g)
+    opt_d = torch.optim.Adam(discriminator.parameters(), lr=config.lr_d)
+    noise = torch.Generator(device=device).manual_seed(config.seed)
+    protocol = data_protocol(config.split, config.obs_len, config.pred_len)
+
+    per_epoch = math.ceil(train_set.num_windows / config.batch_size)
+    total = config.epochs * per_epoch
+    iteration, best, history, elapsed_before = 0, math.inf, [], 0.0
+    last_path, best_path = out / "last.pt", out / "best.pt"
+    if resume:
+        if not last_path.is_file():
+            raise GroupnavError(f"--resume: no {last_path} to resume from")
+        state = load_checkpoint(last_path, model_type=config.model, protocol=protocol)
+        generator.load_state_dict(state["generator"])
+        discriminator.load_state_dict(state["discriminator"])
+        opt_g.load_state_dict(state["optim_g"])
+        opt_d.load_state_dict(state["optim_d"])
+        noise.set_state(state["noise_state"])
+        iteration, best, history = state["iteration"], state["best_metric"], state["history"]
+        elapsed_before = state["elapsed_s"]
+
+    def networks_state() -> dict:
+        return {
+            "model_type": config.model,
+            "model_config": arch.to_dict(),
+            "train_config": asdict(config),
+            "data_protocol": protocol,
+            "generator": generator.state_dict(),
+            "discriminator": discriminator.state_dict(),
+        }
+
+    log = (out / "log.jsonl").open("a")
+    start, start_iteration = time.perf_counter(), iteration
+    status = "finished"
+    bar = tqdm(total=total, initial=iteration, desc=f"train {config.model} {config.split}", disable=not progress)
+    losses: dict[str, float] = {}
+    while iteration < total:
+        epoch, step = divmod(iteration, per_epoch)
+        order = _epoch_order(config.seed, epoch, train_set.num_windows)
+        idx = order[step * config.batch_size : (step + 1) * config.batch_size]
+        batch = make_batch(train_set.traj[idx], train_set.mask[idx], config.obs_len, device)
+        real_traj = torch.cat([batch.obs, batch.future], dim=1)
+        real_rel = torch.cat([batch.obs_rel, batch.future_rel], dim=1)
+
+        if config.adv_weight > 0:
+            for _ in range(config.d_steps):
+                with torch.no_grad():
+                    fake_rel = generator(batch, 1, noise)[0]
+                fake_traj = torch.cat([batch.obs, integrate(fake_rel[None], batch.obs[:, -1])[0]], dim=1)
+                loss_d = smoothed_bce(discriminator(real_traj, real_rel, batch), True, noise) + smoothed_bce(
+                    discriminator(fake_traj, torch.cat([batch.obs_rel, fake_rel], dim=1), batch), False, noise
+                )
+                opt_d.zero_grad(set_to_none=True)
+                loss_d.backward()
+                if config.clip_d > 0:
+                    torch.nn.utils.clip_grad_norm_(discriminator.parameters(), config.clip_d)
+                opt_d.step()
+                losses["d"] = loss_d.item()
+
+        pred_rel = generator(batch, config.best_k, noise)
+        loss_l2, _ = variety_loss(pred_rel, batch.future_rel, batch.scene, batch.num_scenes)
+        loss_g = config.l2_weight * loss_l2
+        if config.adv_weight > 0:
+            fake_rel = pred_rel[-1]
+            fake_traj = torch.cat([batch.obs, integrate(fake_rel[None], batch.obs[:, -1])[0]], dim=1)
+            loss_adv = smoothed_bce(discriminator(fake_traj, torch.cat([batch.obs_rel, fake_rel], dim=1), batch), True, noise)
+            loss_g = loss_g + config.adv_weight * loss_adv
+            losses["g_adv"] = loss_adv.item()
+        opt_g.zero_grad(set_to_none=True)
+        loss_g.backward()
+        if config.clip_g > 0:
+            torch.nn.utils.clip_grad_norm_(generator.parameters(), config.clip_g)
+        losses["l2"] = loss_l2.item()
+        if not all(math.isfinite(v) for v in losses.values()):
+            bar.close()
+            log.close()
+            raise TrainingDiverged(
+                f"training diverged at iteration {iteration} (losses {losses}); the last good "
+                f"checkpoint is kept in {last_path if last_path.exists() else out}"
+            )
+        opt_g.step()
+        iteration += 1
+        bar.update(1)
+        bar.set_postfix({k: f"{v:.3f}" for k, v in losses.items()})
+
+        elapsed = elapsed_before + time.perf_counter() - start
+        over_budget = config.max_minutes > 0 and elapsed > 60 * config.max_minutes
+        if iteration % config.eval_every == 0 or iteration == total or over_budget:
+            metrics = evaluate_predictor(
+                GeneratorPredictor(config.model, generator, str(device)), val_set, config.val_samples,
+                rng=np.random.default_rng(config.seed),
+            ).means()
+            generator.train()
+            score = metrics[config.select_metric.rsplit("_", 1)[0]][config.select_metric.rsplit("_", 1)[1]]
+            record = {"iteration": iteration, "epoch": iteration / per_epoch, "elapsed_s": elapsed,
+                      "losses": dict(losses), "val": metrics}
+            history.append(record)
+            log.write(json.dumps(record) + "\n")
+            log.flush()
+            if score < best:
+                best = score
+                save_checkpoint({**networks_state(), "iteration": iteration, "metrics": {"val": metrics}}, best_path)
+            save_checkpoint({
+                **networks_state(),
+                "optim_g": opt_g.state_dict(), "optim_d": opt_d.state_dict(), "noise_state": noise.get_state(),
+                "iteration": iteration, "best_metric": best, "history": history, "elapsed_s": elapsed,
+                "metrics": {"val": metrics},
+            }, last_path)
+            bar.set_description(f"train {config.model} {config.split} val {config.select_metric} {score:.3f}")
+            if over_budget:
+                status = "stopped: time budget"
+                break
+    bar.close()
+    log.close()
+    run_s = time.perf_counter() - start
+    return {
+        "model": config.model,
+        "split": config.split,
+        "status": status,
+        "iterations": iteration,
+        "total_iterations": total,
+        "elapsed_s": elapsed_before + run_s,
+        "iterations_per_s": (iteration - start_iteration) / run_s if run_s > 0 else None,
+        "best_val": {config.select_metric: best},
+        "best_checkpoint": str(best_path),
+        "last_checkpoint": str(last_path),
+        "device": str(device),
+    }

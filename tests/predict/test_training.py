@@ -1,0 +1,107 @@
+"""The training loop on a tiny synthetic data root (fast; no real data needed)."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from groupnav.cli import main
+from groupnav.errors import GroupnavError
+from groupnav.predict.training import TrainingDiverged, load_train_config, train
+
+
+def scene_rows(rng, frames=120, peds=40, life=20, scale=1.0):
+    """Straight walkers, each alive for ``life`` frames from a random start: many
+    distinct headings and speeds, so a model has to learn the rule, not the lines."""
+    rows = []
+    for p in range(peds):
+        first = rng.integers(0, frames - life)
+        start = rng.uniform(-5, 5, 2)
+        heading = rng.uniform(0, 2 * np.pi)
+        speed = rng.uniform(0.2, 0.6)
+        for f in range(life):
+            x, y = scale * (start + f * speed * np.array([np.cos(heading), np.sin(heading)]))
+            rows.append(f"{(first + f) * 10}\t{p}\t{x:.4f}\t{y:.4f}\n")
+    return "".join(rows)
+
+
+@pytest.fixture
+def tiny_root(tmp_path):
+    rng = np.random.default_rng(0)
+    root = tmp_path / "data"
+    for folder, name in (("all_data", "biwi_eth.txt"), ("all_data", "other.txt"),
+                         ("train", "other_train.txt"), ("val", "other_val.txt"),
+                         ("train", "biwi_eth_train.txt"), ("val", "biwi_eth_val.txt")):
+        (root / "eth_ucy" / folder).mkdir(parents=True, exist_ok=True)
+        (root / "eth_ucy" / folder / name).write_text(scene_rows(rng))
+    return root
+
+
+def quick_config(**kw):
+    base = dict(model="sgan", split="eth", epochs=12, batch_size=8, eval_every=20, best_k=4,
+                val_samples=4, lr_g=3e-3, threads=1)
+    base.update(kw)
+    return load_train_config(**base)
+
+
+def test_overfits_straight_lines(tiny_root, tmp_path):
+    summary = train(quick_config(epochs=30, lr_g=5e-3, adv_weight=0.0), tmp_path / "run", data_dir=tiny_root, progress=False)
+    assert summary["status"] == "finished"
+    log = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
+    first, best = log[0]["val"]["scene_min"]["ade"], min(r["val"]["scene_min"]["ade"] for r in log)
+    assert best < 0.15 and best < 0.3 * first
+
+
+def test_resume_continues_exactly(tiny_root, tmp_path):
+    full = train(quick_config(epochs=6), tmp_path / "full", data_dir=tiny_root, progress=False)
+    train(quick_config(epochs=3), tmp_path / "part", data_dir=tiny_root, progress=False)
+    resumed = train(quick_config(epochs=6), tmp_path / "part", resume=True, data_dir=tiny_root, progress=False)
+    assert resumed["iterations"] == full["iterations"]
+    a = torch.load(tmp_path / "full" / "last.pt", weights_only=True)["generator"]
+    b = torch.load(tmp_path / "part" / "last.pt", weights_only=True)["generator"]
+    for key in a:
+        torch.testing.assert_close(a[key], b[key])
+
+
+def test_nan_loss_stops_and_keeps_last_good(tmp_path):
+    rng = np.random.default_rng(0)
+    root = tmp_path / "data"
+    for folder, name, scale in (("all_data", "biwi_eth.txt", 1), ("train", "x_train.txt", 1e25), ("val", "x_val.txt", 1)):
+        (root / "eth_ucy" / folder).mkdir(parents=True, exist_ok=True)
+        (root / "eth_ucy" / folder / name).write_text(scene_rows(rng, scale=scale))
+    with pytest.raises(TrainingDiverged, match="diverged at iteration 0"):
+        train(quick_config(), tmp_path / "run", data_dir=root, progress=False)
+    assert not (tmp_path / "run" / "last.pt").exists()
+
+
+def test_config_errors(tmp_path):
+    with pytest.raises(GroupnavError, match="unknown key 'lr'"):
+        (tmp_path / "c.toml").write_text("lr = 1\n")
+        load_train_config(tmp_path / "c.toml")
+    with pytest.raises(GroupnavError, match="expected a float"):
+        load_train_config(overrides=["lr_g=fast"])
+    with pytest.raises(GroupnavError, match="model.pooling must be one of"):
+        load_train_config(overrides=["model.pooling=avg"])
+    (tmp_path / "ok.toml").write_text("epochs = 3\n[model]\nnoise_dim = 4\n")
+    config = load_train_config(tmp_path / "ok.toml", ["model.pool_every_step=true"], model="sgan-p")
+    assert config.epochs == 3 and config.model_overrides == {"noise_dim": 4, "pool_every_step": True}
+
+
+def test_cli_train_and_eval(tiny_root, tmp_path, capsys):
+    out = tmp_path / "cli_run"
+    code = main(["predict", "train", "--model", "sgan-p", "--split", "eth", "--data-dir", str(tiny_root),
+                 "--out", str(out), "--set", "epochs=2", "--set", "batch_size=8", "--set", "best_k=2",
+                 "--set", "eval_every=5", "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["iterations"] == summary["total_iterations"]
+    code = main(["predict", "eval", "--model", "sgan-p", "--split", "eth", "--data-dir", str(tiny_root),
+                 "--checkpoint", str(out / "best.pt"), "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 0 and result["samples"] == 20 and result["scene_min"]["ade"] <= result["k1"]["ade"]
+    code = main(["predict", "eval", "--model", "sgan", "--split", "eth", "--data-dir", str(tiny_root),
+                 "--checkpoint", str(out / "best.pt")])
+    assert code == 2 and "holds a 'sgan-p' model" in capsys.readouterr().err
+    code = main(["predict", "eval", "--model", "sgan-p", "--split", "hotel", "--data-dir", str(tiny_root),
+                 "--checkpoint", str(out / "best.pt")])
+    assert code == 2
