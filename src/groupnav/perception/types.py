@@ -1,0 +1,100 @@
+"""The typed interface between a sensor and the navigation stack.
+
+A real robot fills a :class:`Scan` from its laser driver and localisation and a
+:class:`PriorMap` from its static map; everything downstream (detection,
+tracking, groups, planning) reads only these, never simulator ground truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Scan:
+    """One 2D laser sweep, registered by the pose estimate taken at the same stamp.
+
+    ``ranges[k]`` is the distance along the beam at ``angles[k]`` (radians in the
+    sensor frame, counter-clockwise, 0 = forward); ``inf`` means no return within
+    ``range_max``. ``pose`` is the estimated sensor pose ``(x, y, yaw)`` in the
+    map frame (from state estimation, so possibly wrong by its error).
+    """
+
+    stamp: float
+    angles: np.ndarray
+    ranges: np.ndarray
+    pose: np.ndarray
+    range_max: float
+
+    def points_sensor(self) -> np.ndarray:
+        """Returns as ``(K, 2)`` points in the sensor frame (no-return beams dropped)."""
+        ok = np.isfinite(self.ranges)
+        r, a = self.ranges[ok], self.angles[ok]
+        return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+    def points_map(self) -> np.ndarray:
+        """Returns as ``(K, 2)`` points in the map frame, registered with ``pose``."""
+        ok = np.isfinite(self.ranges)
+        r = self.ranges[ok]
+        a = self.angles[ok] + self.pose[2]
+        return np.stack([self.pose[0] + r * np.cos(a), self.pose[1] + r * np.sin(a)], axis=1)
+
+
+@dataclass(frozen=True)
+class PriorMap:
+    """The static environment as line segments ``(S, 2, 2)`` in the map frame (metres)."""
+
+    segments: np.ndarray
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance of each of ``(K, 2)`` points to the nearest segment (``inf`` if no segment)."""
+        if len(self.segments) == 0:
+            return np.full(len(points), np.inf)
+        return point_segment_distance(points, self.segments).min(axis=1)
+
+
+def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """Distances ``(K, S)`` from points ``(K, 2)`` to segments ``(S, 2, 2)``."""
+    a = segments[:, 0]
+    ab = segments[:, 1] - a
+    ap = points[:, None, :] - a[None]
+    t = np.clip((ap * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
+    d = ap - t[..., None] * ab
+    return np.sqrt((d * d).sum(-1))
+
+
+@dataclass(frozen=True)
+class Detection:
+    """A person candidate from one scan: cluster centre in the map frame.
+
+    ``width`` is the cluster's largest extent (m) and ``n_points`` its number of
+    returns, kept so that a consumer can apply its own plausibility checks.
+    """
+
+    position: np.ndarray
+    width: float
+    n_points: int
+
+
+@dataclass(frozen=True)
+class Track:
+    """A confirmed pedestrian track at ``stamp`` (map frame, metres and m/s).
+
+    ``history`` is ``(8, 2)``: the filtered position at ``stamp - 0.4 s * k`` for
+    k = 7 … 0 (oldest first, last row = now), linearly interpolated between the
+    tracker's per-scan estimates. Rows older than the track are extrapolated
+    backwards at the track's current velocity; ``history_valid`` says how many of
+    the newest rows are genuine (8 once the track is 2.8 s old).
+    """
+
+    id: int
+    stamp: float
+    position: np.ndarray
+    velocity: np.ndarray
+    position_cov: np.ndarray
+    history: np.ndarray
+    history_valid: int
+    age: float
+    misses: int

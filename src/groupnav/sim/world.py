@@ -1,0 +1,166 @@
+"""The simulated world: crowd + robot + walls + lidar + a state-estimation stand-in.
+
+The navigation loop uses only :meth:`World.step`, :meth:`World.scan` and
+:meth:`World.prior_map` (what a real robot also has); :meth:`World.ground_truth`
+is for metrics and explicitly named oracle ablations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from groupnav.perception.types import PriorMap, Scan
+from groupnav.sim.crowd import Agents, Crowd, SocialForceParams
+from groupnav.sim.lidar import Lidar, LidarConfig, add_noise, body_circles
+from groupnav.sim.robot import Command, Robot, RobotLimits
+from groupnav.sim.scenario import Scenario, place
+
+
+@dataclass(frozen=True)
+class PoseNoise:
+    """Localisation error as a first-order Gauss–Markov drift (slow, like a real localiser).
+
+    Stationary standard deviations ``xy_std`` (m, per axis) and ``yaw_std_deg``,
+    correlation time ``tau`` (s). All zero gives the true pose.
+    """
+
+    xy_std: float = 0.02
+    yaw_std_deg: float = 0.3
+    tau: float = 2.0
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Simulator truth at ``t`` (metrics only). Pedestrian rows are the walkers present now."""
+
+    t: float
+    ids: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    radii: np.ndarray
+    group: np.ndarray
+    robot_pose: np.ndarray
+    robot_velocity: np.ndarray
+    robot_radius: float
+
+
+class World:
+    """One episode of a scenario, advanced ``scenario.dt`` seconds per :meth:`step`.
+
+    Randomness (placement, respawn order, sensor and pose noise) comes from one
+    ``numpy.random.Generator`` seeded by ``seed`` (default: the scenario's), so
+    the same seed gives the same episode.
+    """
+
+    def __init__(self, scenario: Scenario, lidar: LidarConfig | None = None, pose_noise: PoseNoise | None = None,
+                 params: SocialForceParams | None = None, seed: int | None = None) -> None:
+        self.scenario = scenario
+        self.seed = scenario.seed if seed is None else seed
+        self.rng = np.random.default_rng(self.seed)
+        self.lidar = lidar or LidarConfig()
+        self.pose_noise = PoseNoise() if pose_noise is None else pose_noise
+        self.segments = scenario.segments()
+        self.start = place(scenario, self.rng)
+        s = self.start
+        self.crowd = Crowd(s.positions, s.goals, s.speeds, s.radii, s.group, self.segments, params)
+        self._spec = s.spec_index.copy()
+        self._next_id = len(s.positions)
+        rs = scenario.robot
+        limits = RobotLimits(rs.max_speed, math.radians(rs.max_yaw_rate_deg), rs.max_accel, rs.radius)
+        yaw = math.radians(rs.yaw_deg) if rs.yaw_deg is not None else math.atan2(
+            rs.goal[1] - rs.start[1], rs.goal[0] - rs.start[0])
+        self.robot = Robot(rs.start[0], rs.start[1], yaw, limits)
+        self.robot_goal = np.asarray(rs.goal, float)
+        self.t = 0.0
+        self._pose_err = np.zeros(3)
+        self._caster = Lidar(self.lidar)
+
+    @property
+    def dt(self) -> float:
+        return self.scenario.dt
+
+    @property
+    def done(self) -> bool:
+        return self.t >= self.scenario.duration - 1e-9
+
+    def prior_map(self) -> PriorMap:
+        """The static environment (walls and obstacles), as a real robot's prior map."""
+        return PriorMap(self.segments.copy())
+
+    def _robot_agent(self) -> Agents | None:
+        if not self.scenario.robot.visible:
+            return None
+        return Agents(self.robot.position[None], self.robot.velocity[None], np.array([self.robot.limits.radius]))
+
+    def step(self, command: Command) -> None:
+        """Applies ``command`` to the robot and advances the crowd by one ``dt``."""
+        self.crowd.step(self.dt, self._robot_agent())
+        self.robot.step(command, self.dt)
+        self._handle_arrivals()
+        self._drift_pose_error()
+        self.t += self.dt
+
+    def _handle_arrivals(self) -> None:
+        """Groups whose centre reaches the goal leave, or respawn at their start formation if free."""
+        c = self.crowd
+        if len(c) == 0:
+            return
+        spec = self._spec
+        counts = np.bincount(spec, minlength=spec.max() + 1)
+        err = np.zeros((len(counts), 2))
+        np.add.at(err, spec, c.pos - c.goal)
+        arrived_spec = np.linalg.norm(err, axis=1) / np.maximum(counts, 1) < self.scenario.goal_tolerance
+        arrived = arrived_spec[spec] & (counts[spec] > 0)
+        if not arrived.any():
+            return
+        if self.scenario.on_goal == "leave":
+            self.crowd.remove(~arrived)
+            self._spec = spec[~arrived]
+            return
+        for k in np.flatnonzero(arrived_spec & (counts > 0)):
+            rows = np.flatnonzero(spec == k)
+            home = self.start.positions[self.start.spec_index == k]
+            others = np.setdiff1d(np.arange(len(c)), rows)
+            pts = np.concatenate([c.pos[others], self.robot.position[None]])
+            rad = np.concatenate([c.radius[others], [self.robot.limits.radius]])
+            gap = np.linalg.norm(home[:, None] - pts[None], axis=-1) - c.radius[rows][:, None] - rad[None]
+            if (gap < 0.1).any():
+                continue  # start still occupied: try again next step
+            c.pos[rows] = home
+            d = c.goal[rows] - home
+            c.vel[rows] = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9) * c.v0[rows, None]
+            c.ids[rows] = self._next_id + np.arange(len(rows))
+            self._next_id += len(rows)
+
+    def _drift_pose_error(self) -> None:
+        pn = self.pose_noise
+        if pn.xy_std == 0 and pn.yaw_std_deg == 0:
+            return
+        a = math.exp(-self.dt / pn.tau)
+        std = np.array([pn.xy_std, pn.xy_std, math.radians(pn.yaw_std_deg)])
+        self._pose_err = a * self._pose_err + math.sqrt(1 - a * a) * std * self.rng.standard_normal(3)
+
+    def pose_estimate(self) -> np.ndarray:
+        """The state-estimation stand-in: the true pose plus the current localisation error."""
+        return self.robot.pose + self._pose_err
+
+    def scan(self) -> Scan:
+        """A lidar sweep from the robot's true pose, stamped with the estimated pose (map frame)."""
+        c = self.crowd
+        centres, radii = body_circles(self.lidar, c.pos, c.vel, c.radius, c.walked)
+        pose = self.robot.pose
+        clean = self._caster.cast(pose[:2], pose[2], self.segments, centres, radii)
+        ranges = add_noise(clean, self.lidar, self.rng)
+        return Scan(self.t, self._caster.angles, ranges, self.pose_estimate(), self.lidar.range_max)
+
+    def ground_truth(self) -> GroundTruth:
+        c = self.crowd
+        r = self.robot
+        return GroundTruth(self.t, c.ids.copy(), c.pos.copy(), c.vel.copy(), c.radius.copy(), c.group.copy(),
+                           r.pose.copy(), np.array([r.v, r.omega]), r.limits.radius)
+
+    def robot_at_goal(self, tolerance: float = 0.3) -> bool:
+        return bool(np.linalg.norm(self.robot.position - self.robot_goal) < tolerance)
