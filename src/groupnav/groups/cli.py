@@ -1,0 +1,114 @@
+"""``groupnav groups {eval,train,stats}``: social-group detection on the labelled sequences."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+from groupnav.data.paths import data_subdir
+from groupnav.groups.data import SEQUENCES, load_sequences
+from groupnav.groups.evaluate import METRICS, MODELS, PROTOCOLS, EvalConfig, evaluate, statistics
+from groupnav.groups.model import DEFAULT_MODEL_PATH, PairClassifier
+from groupnav.groups.train import TrainConfig, fit_classifier
+from groupnav.groups.pairs import sequence_pair_frames
+from groupnav.report import markdown_table, print_json
+
+
+def _load(args: argparse.Namespace):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sequences = load_sequences(data_subdir("groups", args.data_dir))
+    for w in caught:
+        print(f"groupnav: warning: {w.message}", file=sys.stderr)
+    excluded = {n: s.excluded["nan_tracks"] for n, s in sequences.items() if s.excluded["nan_tracks"]}
+    if excluded:
+        print(f"groupnav: excluded tracks with NaN values: {excluded}", file=sys.stderr)
+    return sequences
+
+
+def _train_config(args: argparse.Namespace) -> TrainConfig:
+    return TrainConfig(n_pairs=args.n_pairs, seed=args.seed)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    sequences = _load(args)
+    progress = None if args.json else (lambda msg: print(msg, file=sys.stderr))
+    result = evaluate(sequences, args.protocol, args.model, _train_config(args), EvalConfig(args.threshold), progress)
+    if args.json:
+        print_json(result)
+        return 0
+    rows = []
+    for name, r in [*result["sequences"].items(), ("mean", result["mean"])]:
+        rows.append([name] + [f"{r[m]['precision']:.3f} / {r[m]['recall']:.3f} / {r[m]['f1']:.3f}" for m in METRICS])
+    print(f"protocol {args.protocol}, model {args.model}, threshold {args.threshold} (P / R / F1)")
+    print(markdown_table(["sequence", *METRICS], rows))
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    sequences = _load(args)
+    pfs = [sequence_pair_frames(s) for s in sequences.values()]
+    model = fit_classifier(
+        [p.features for p in pfs], [p.label for p in pfs], _train_config(args),
+        meta={"trained_on": list(sequences)},
+    )
+    path = model.save(args.out)
+    print(f"saved {path}: {len(model.support_vectors)} support vectors, C {model.meta['C']}, "
+          f"gamma {model.gamma}, positive share {model.meta['positive_share']}, CV F1 {model.meta['cv_min_f1']:.3f}")
+    return 0
+
+
+def _cmd_stats(args: argparse.Namespace) -> int:
+    sequences = _load(args)
+    model = None if args.model == "spencer" else PairClassifier.load(args.model_path)
+    result = statistics(sequences, model, args.threshold)
+    if args.json:
+        print_json(result)
+        return 0
+    print(f"group fractions (predicted by {args.model}; pedestrian in a group in >= half of its samples)")
+    print(markdown_table(
+        ["sequence", "pedestrians", "labelled %", "predicted %"],
+        [[n, r["pedestrians"], f"{100 * r['labelled_fraction']:.1f}", f"{100 * r['predicted_fraction']:.1f}"]
+         for n, r in result.items()],
+    ))
+    return 0
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data-dir", help="data root or its groups/ folder (default: $GROUPNAV_DATA, else ./data)")
+
+
+def _training(p: argparse.ArgumentParser) -> None:
+    defaults = TrainConfig()
+    p.add_argument("--n-pairs", type=int, default=defaults.n_pairs, help="subsampled training pairs (default %(default)s)")
+    p.add_argument("--seed", type=int, default=defaults.seed, help="subsampling seed (default %(default)s)")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    groups = subparsers.add_parser("groups", help="social-group detection: evaluate, train, statistics")
+    sub = groups.add_subparsers(dest="groups_command", metavar="SUBCOMMAND", required=True)
+
+    p = sub.add_parser("eval", help=f"evaluate a classifier on {', '.join(SEQUENCES)}")
+    p.add_argument("--protocol", choices=PROTOCOLS, default="loso", help="default %(default)s")
+    p.add_argument("--model", choices=MODELS, default="svm", help="default %(default)s")
+    p.add_argument("--threshold", type=float, default=0.5, help="link pairs with p >= this (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    _common(p)
+    _training(p)
+    p.set_defaults(func=_cmd_eval)
+
+    p = sub.add_parser("train", help="train the SVM on all five sequences and save it")
+    p.add_argument("--out", type=Path, default=DEFAULT_MODEL_PATH, help="model file (default: the shipped model)")
+    _common(p)
+    _training(p)
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("stats", help="fraction of pedestrians in groups, labelled and predicted")
+    p.add_argument("--model", choices=MODELS, default="svm", help="default %(default)s")
+    p.add_argument("--model-path", type=Path, default=DEFAULT_MODEL_PATH, help="SVM model file (default: shipped)")
+    p.add_argument("--threshold", type=float, default=0.5, help="default %(default)s")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    _common(p)
+    p.set_defaults(func=_cmd_stats)

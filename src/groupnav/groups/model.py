@@ -1,0 +1,128 @@
+"""The pairwise SVM as plain arrays: scaler, support vectors, dual coefficients, Platt sigmoid.
+
+Stored as ``.npz`` read with ``allow_pickle=False`` (metadata as a JSON string), so
+loading a model never executes code; the decision function is re-implemented in numpy
+so inference does not need scikit-learn objects.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.special import expit
+
+from groupnav.errors import GroupnavError
+from groupnav.groups.features import FEATURE_NAMES, FeatureConfig
+
+DEFAULT_MODEL_PATH = Path(__file__).parent / "models" / "svm_default.npz"
+FORMAT_VERSION = 1
+_ARRAYS = ("mean", "scale", "support_vectors", "dual_coef")
+_SCALARS = ("intercept", "gamma", "platt_a", "platt_b", "gate_distance", "dt", "heading_speed")
+
+
+@dataclass
+class PairClassifier:
+    """p(same group | pair features) = σ(a·f(x) + b) with f the SVM decision value on
+    standardised features; pairs farther apart than ``gate_distance`` get p = 0 unscored."""
+
+    mean: np.ndarray
+    scale: np.ndarray
+    support_vectors: np.ndarray
+    dual_coef: np.ndarray
+    intercept: float
+    kernel: str
+    gamma: float
+    platt_a: float
+    platt_b: float
+    gate_distance: float
+    dt: float = 0.4
+    heading_speed: float = 0.3
+    feature_names: tuple[str, ...] = FEATURE_NAMES
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kernel not in ("rbf", "linear"):
+            raise GroupnavError(f"unknown SVM kernel {self.kernel!r}; expected 'rbf' or 'linear'")
+        self._sv_sq = (self.support_vectors**2).sum(1)
+        self._w = self.dual_coef @ self.support_vectors if self.kernel == "linear" else None
+
+    @property
+    def feature_config(self) -> FeatureConfig:
+        return FeatureConfig(dt=self.dt, heading_speed=self.heading_speed)
+
+    def decision_function(self, features: np.ndarray) -> np.ndarray:
+        """SVM decision value of (..., F) raw features (same sign convention as scikit-learn)."""
+        z = (features - self.mean) / self.scale
+        if self.kernel == "linear":
+            return z @ self._w + self.intercept
+        sq = np.maximum((z**2).sum(-1, keepdims=True) + self._sv_sq - 2.0 * z @ self.support_vectors.T, 0.0)
+        return np.exp(-self.gamma * sq) @ self.dual_coef + self.intercept
+
+    def predict_proba(self, features: np.ndarray) -> np.ndarray:
+        """Calibrated probability per pair; only pairs inside the distance gate reach the SVM."""
+        flat = features.reshape(-1, features.shape[-1])
+        p = np.zeros(len(flat))
+        inside = flat[:, 0] <= self.gate_distance
+        if inside.any():
+            f = self.decision_function(flat[inside])
+            p[inside] = expit(self.platt_a * f + self.platt_b)
+        return p.reshape(features.shape[:-1])
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = dict(self.meta, format_version=FORMAT_VERSION, kernel=self.kernel,
+                    feature_names=list(self.feature_names))
+        arrays = {name: np.asarray(getattr(self, name), dtype=float) for name in _ARRAYS}
+        scalars = {name: np.float64(getattr(self, name)) for name in _SCALARS}
+        with open(path, "wb") as fh:
+            np.savez_compressed(fh, **arrays, **scalars, meta=np.array(json.dumps(meta)))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "PairClassifier":
+        """Read a model saved by ``save``; any missing or inconsistent field is a clear error."""
+        path = Path(path)
+        if not path.is_file():
+            raise GroupnavError(f"group model {path} does not exist (train one with `groupnav groups train`)")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                fields = {name: np.array(data[name]) for name in data.files}
+        except (ValueError, OSError) as exc:
+            raise GroupnavError(f"{path}: not a groupnav group model (.npz without pickles): {exc}") from exc
+        missing = [k for k in (*_ARRAYS, *_SCALARS, "meta") if k not in fields]
+        if missing:
+            raise GroupnavError(f"{path}: group model lacks field(s) {', '.join(missing)}")
+        meta = json.loads(str(fields["meta"]))
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise GroupnavError(f"{path}: model format {meta.get('format_version')}, expected {FORMAT_VERSION}")
+        names = tuple(meta.pop("feature_names"))
+        if names != FEATURE_NAMES:
+            raise GroupnavError(f"{path}: model features {names} differ from this version's {FEATURE_NAMES}")
+        sv, dual = fields["support_vectors"], fields["dual_coef"]
+        n_f = len(FEATURE_NAMES)
+        if sv.ndim != 2 or sv.shape[1] != n_f or dual.shape != (len(sv),) or fields["mean"].shape != (n_f,):
+            raise GroupnavError(f"{path}: inconsistent array shapes in group model")
+        meta.pop("format_version")
+        kernel = meta.pop("kernel")
+        return cls(
+            **{name: fields[name] for name in _ARRAYS},
+            **{name: float(fields[name]) for name in _SCALARS},
+            kernel=kernel,
+            feature_names=names,
+            meta=meta,
+        )
+
+
+_default: PairClassifier | None = None
+
+
+def default_model() -> PairClassifier:
+    """The shipped model (trained on all five labelled sequences), loaded once."""
+    global _default
+    if _default is None:
+        _default = PairClassifier.load(DEFAULT_MODEL_PATH)
+    return _default

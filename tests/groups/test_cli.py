@@ -1,0 +1,35 @@
+import json
+from pathlib import Path
+
+from groupnav.cli import main
+from groupnav.groups.data import SEQUENCES
+
+
+def test_stats_and_spencer_eval_json(synthetic_groups_dir: Path, capsys):
+    assert main(["groups", "stats", "--json", "--data-dir", str(synthetic_groups_dir)]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert set(stats) == set(SEQUENCES)
+    assert abs(stats["eth"]["labelled_fraction"] - 6 / 9) < 1e-9
+    assert main(["groups", "eval", "--protocol", "loso", "--model", "spencer", "--json",
+                 "--data-dir", str(synthetic_groups_dir)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["protocol"] == "loso" and set(result["sequences"]) == set(SEQUENCES)
+    for key in ("pair_frame", "window_pairwise", "group_mitre", "correctness_1", "correctness_2_3"):
+        assert set(result["mean"][key]) == {"precision", "recall", "f1"}
+    assert result["mean"]["pair_frame"]["f1"] > 0.9
+
+
+def test_svm_temporal_eval_and_train(synthetic_groups_dir: Path, tmp_path: Path, capsys):
+    args = ["--data-dir", str(synthetic_groups_dir), "--n-pairs", "200"]
+    assert main(["groups", "eval", "--protocol", "temporal", "--model", "svm", "--json", *args]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["model"] == "svm" and "training" in result
+    out = tmp_path / "m.npz"
+    assert main(["groups", "train", "--out", str(out), *args]) == 0
+    assert out.is_file()
+
+
+def test_bad_label_file_exits_2(synthetic_groups_dir: Path, capsys):
+    (synthetic_groups_dir / "hotel" / "groups.txt").write_text("1 2\n3 four\n")
+    assert main(["groups", "stats", "--data-dir", str(synthetic_groups_dir)]) == 2
+    assert "hotel/groups.txt:2" in capsys.readouterr().err

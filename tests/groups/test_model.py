@@ -1,0 +1,68 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from groupnav.errors import GroupnavError
+from groupnav.groups.features import N_FEATURES
+from groupnav.groups.model import PairClassifier, default_model
+from groupnav.groups.train import TrainConfig, fit_classifier
+
+SMALL = TrainConfig(n_pairs=300, n_validation=200, positive_shares=(0.3,), C_grid=(1.0,), gamma_grid=(0.1,))
+
+
+def parts(seed: int = 0):
+    rng = np.random.default_rng(seed)
+    xs, ys = [], []
+    for _ in range(3):
+        y = rng.random(800) < 0.2
+        x = rng.normal(size=(800, N_FEATURES)) + 1.5 * y[:, None]
+        x[:, 0] = np.abs(x[:, 0]) + 2.0 * ~y  # distance: grouped pairs are closer
+        xs.append(x)
+        ys.append(y)
+    return xs, ys
+
+
+def test_numpy_decision_is_the_kernel_expansion():
+    xs, ys = parts()
+    model = fit_classifier(xs, ys, SMALL)
+    z = (xs[0] - model.mean) / model.scale
+    # The numpy decision function is the RBF kernel expansion over the stored support vectors.
+    k = np.exp(-model.gamma * ((z[:, None, :] - model.support_vectors[None]) ** 2).sum(-1))
+    np.testing.assert_allclose(model.decision_function(xs[0]), k @ model.dual_coef + model.intercept, atol=1e-9)
+    p = model.predict_proba(xs[0])
+    assert ((p >= 0) & (p <= 1)).all()
+    assert np.mean((p >= 0.5) == ys[0]) > 0.8
+
+
+def test_save_load_round_trip(tmp_path: Path):
+    xs, ys = parts(1)
+    model = fit_classifier(xs, ys, SMALL, meta={"note": "test"})
+    loaded = PairClassifier.load(model.save(tmp_path / "m.npz"))
+    np.testing.assert_array_equal(loaded.predict_proba(xs[1]), model.predict_proba(xs[1]))
+    assert loaded.meta["note"] == "test" and loaded.gate_distance == model.gate_distance
+
+
+def test_load_refuses_bad_files(tmp_path: Path):
+    with pytest.raises(GroupnavError, match="does not exist"):
+        PairClassifier.load(tmp_path / "none.npz")
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, mean=np.zeros(3))
+    with pytest.raises(GroupnavError, match="lacks field"):
+        PairClassifier.load(bad)
+    pickled = tmp_path / "pickled.npz"
+    np.savez(pickled, mean=np.array([{"a": 1}], dtype=object))
+    with pytest.raises(GroupnavError):
+        PairClassifier.load(pickled)
+
+
+def test_training_needs_two_classes():
+    xs, ys = parts()
+    with pytest.raises(GroupnavError, match="one class"):
+        fit_classifier(xs, [np.zeros_like(y) for y in ys], SMALL)
+
+
+def test_shipped_model_loads():
+    model = default_model()
+    assert model.kernel == "rbf" and len(model.support_vectors) > 0
+    assert model.meta["trained_on"] == ["eth", "hotel", "zara01", "zara02", "students03"]
