@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from groupnav.perception.detect import DetectorConfig, detect
+from groupnav.perception.detector import DetectorConfig, detect
 from groupnav.perception.tracker import Tracker, TrackerConfig
 from groupnav.perception.types import Detection, PriorMap, Scan, Track
 

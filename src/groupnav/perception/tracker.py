@@ -77,6 +77,7 @@ class Tracker:
         self.last_hit = np.zeros(0)
         self.confirmed = np.zeros(0, bool)
         self.born = np.zeros(0)
+        self.first = np.zeros((0, 2))
         self.log_t = np.full(c.log_len, -np.inf)
         self.log_p = np.full((0, c.log_len, 2), np.nan)
         self.stamp: float | None = None
@@ -84,35 +85,43 @@ class Tracker:
         self._r = np.eye(2) * c.meas_std**2
 
     def _predict(self, dt: float) -> None:
+        """x += dt v; P = F P Fᵀ + Q written out in 2x2 blocks (white-noise acceleration Q)."""
         if dt <= 0 or len(self.x) == 0:
             return
         self.x[:, :2] += dt * self.x[:, 2:]
-        f = np.eye(4)
-        f[0, 2] = f[1, 3] = dt
-        q1 = self.config.accel_std**2 * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
-        q = np.zeros((4, 4))
-        q[np.ix_([0, 2], [0, 2])] = q1
-        q[np.ix_([1, 3], [1, 3])] = q1
-        self.p = f @ self.p @ f.T + q
+        p = self.p
+        pv, vv = p[:, :2, 2:], p[:, 2:, 2:]
+        q = self.config.accel_std**2 * np.eye(2)
+        new = np.empty_like(p)
+        new[:, :2, :2] = p[:, :2, :2] + dt * (pv + p[:, 2:, :2]) + dt * dt * vv + q * (dt**4 / 4)
+        new[:, :2, 2:] = pv + dt * vv + q * (dt**3 / 2)
+        new[:, 2:, :2] = np.swapaxes(new[:, :2, 2:], 1, 2)
+        new[:, 2:, 2:] = vv + q * (dt * dt)
+        self.p = new
 
-    def _associate(self, z: np.ndarray, tracks: np.ndarray, free: np.ndarray) -> list[tuple[int, int]]:
-        """Gated Hungarian matching of ``tracks`` (indices) to the detections still ``free``."""
+    def _costs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Negative log-likelihood ``(T, D)`` of each detection for each track, and the gate mask."""
+        c = self.config
+        s = self.p[:, :2, :2] + self._r
+        det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
+        dx = z[None, :, 0] - self.x[:, 0:1]
+        dy = z[None, :, 1] - self.x[:, 1:2]
+        m2 = (s[:, 1, 1, None] * dx * dx - 2 * s[:, 0, 1, None] * dx * dy + s[:, 0, 0, None] * dy * dy) / det[:, None]
+        cap = c.gate_max + c.gate_growth * (self.stamp - self.last_hit)
+        ok = (m2 <= c.gate_chi2) & (dx * dx + dy * dy <= (cap * cap)[:, None])
+        return m2 + np.log(det)[:, None], ok
+
+    @staticmethod
+    def _associate(cost: np.ndarray, ok: np.ndarray, tracks: np.ndarray, free: np.ndarray) -> list[tuple[int, int]]:
+        """Gated Hungarian matching of ``tracks`` (row indices) to the detections still ``free``."""
         dets = np.flatnonzero(free)
         if len(tracks) == 0 or len(dets) == 0:
             return []
-        c = self.config
-        s = self.p[tracks][:, :2, :2] + self._r
-        det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-        diff = z[dets][None, :, :] - self.x[tracks, None, :2]
-        dx, dy = diff[..., 0], diff[..., 1]
-        m2 = (s[:, 1, 1, None] * dx * dx - 2 * s[:, 0, 1, None] * dx * dy + s[:, 0, 0, None] * dy * dy) / det[:, None]
-        cap = c.gate_max + c.gate_growth * (self.stamp - self.last_hit[tracks])
-        ok = (m2 <= c.gate_chi2) & (dx * dx + dy * dy <= (cap * cap)[:, None])
-        if not ok.any():
+        sub_ok = ok[tracks][:, dets]
+        if not sub_ok.any():
             return []
-        cost = np.where(ok, m2 + np.log(det)[:, None], 1e6)  # negative log-likelihood: uncertain tracks pay
-        rows, cols = linear_sum_assignment(cost)
-        good = ok[rows, cols]
+        rows, cols = linear_sum_assignment(np.where(sub_ok, cost[tracks][:, dets], 1e6))
+        good = sub_ok[rows, cols]
         return list(zip(tracks[rows[good]], dets[cols[good]]))
 
     def occluded(self, scan: Scan) -> np.ndarray:
@@ -152,8 +161,9 @@ class Tracker:
         coasting = self.last_hit < stamp - dt - 1e-9
         pairs: list[tuple[int, int]] = []
         visible = ~coasting & ~hidden
+        cost, ok = self._costs(z)
         for rows in (self.confirmed & visible, self.confirmed & ~visible, ~self.confirmed):
-            new = self._associate(z, np.flatnonzero(rows), free)
+            new = self._associate(cost, ok, np.flatnonzero(rows), free)
             for _, j in new:
                 free[j] = False
             pairs += new
@@ -197,7 +207,7 @@ class Tracker:
         self.p[ti] = p - k @ p[:, _H_ROWS, :]
 
     def _keep(self, keep: np.ndarray) -> None:
-        for name in ("x", "p", "ids", "hits", "misses", "last_hit", "confirmed", "born", "log_p"):
+        for name in ("x", "p", "ids", "hits", "misses", "last_hit", "confirmed", "born", "first", "log_p"):
             setattr(self, name, getattr(self, name)[keep])
 
     def _birth(self, z: np.ndarray, stamp: float) -> None:
@@ -219,6 +229,7 @@ class Tracker:
         self.last_hit = np.concatenate([self.last_hit, np.full(n, stamp)])
         self.confirmed = np.concatenate([self.confirmed, np.full(n, c.birth_hits <= 1)])
         self.born = np.concatenate([self.born, np.full(n, stamp)])
+        self.first = np.concatenate([self.first, z])
         self.log_p = np.concatenate([self.log_p, np.full((n, c.log_len, 2), np.nan)])
 
     def _log(self, stamp: float) -> None:
@@ -230,21 +241,17 @@ class Tracker:
     def _histories(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(T, history_len, 2)`` positions at 0.4 s spacing and the count of genuine rows."""
         c = self.config
-        now = self.stamp
-        tau = now - c.history_step * np.arange(c.history_len - 1, -1, -1)
+        tau = self.stamp - c.history_step * np.arange(c.history_len - 1, -1, -1)
         j = np.clip(np.searchsorted(self.log_t, tau, side="right") - 1, 0, c.log_len - 2)
         t0, t1 = self.log_t[j], self.log_t[j + 1]
-        span = t1 - t0
         with np.errstate(invalid="ignore"):
-            w = np.nan_to_num(np.clip((tau - t0) / np.where(span > 0, span, np.inf), 0.0, 1.0))
+            w = np.nan_to_num(np.clip((tau - t0) / np.where(t1 > t0, t1 - t0, np.inf), 0.0, 1.0))
         log = self.log_p[rows]
         hist = log[:, j] * (1 - w)[None, :, None] + log[:, j + 1] * w[None, :, None]
-        before = tau[None, :] < self.born[rows, None] - 1e-9
-        first = np.where(np.isnan(log[:, :, 0]), np.inf, self.log_t[None, :]).argmin(axis=1)
-        p_first = log[np.arange(len(rows)), first]
-        back = p_first[:, None, :] + self.x[rows, None, 2:] * (tau[None, :] - self.born[rows, None])[..., None]
-        hist = np.where(before[..., None] | np.isnan(hist), back, hist)
-        return hist, (~before).sum(axis=1)
+        age = tau[None, :] - self.born[rows, None]
+        before = age < -1e-9
+        back = self.first[rows, None, :] + self.x[rows, None, 2:] * age[..., None]
+        return np.where(before[..., None], back, hist), (~before).sum(axis=1)
 
     def tracks(self) -> list[Track]:
         """Confirmed tracks at the last stamp, coasting ones included for ``report_coast`` seconds."""
@@ -254,8 +261,9 @@ class Tracker:
         if len(rows) == 0:
             return []
         hist, valid = self._histories(rows)
+        pos, vel, cov = self.x[rows, :2], self.x[rows, 2:], self.p[rows, :2, :2]  # fresh copies
+        age = self.stamp - self.born[rows]
         return [
-            Track(int(self.ids[r]), self.stamp, self.x[r, :2].copy(), self.x[r, 2:].copy(), self.p[r, :2, :2].copy(),
-                  hist[k], int(valid[k]), float(self.stamp - self.born[r]), int(self.misses[r]))
-            for k, r in enumerate(rows)
+            Track(int(i), self.stamp, pos[k], vel[k], cov[k], hist[k], int(v), float(a), int(m))
+            for k, (i, v, a, m) in enumerate(zip(self.ids[rows], valid, age, self.misses[rows]))
         ]

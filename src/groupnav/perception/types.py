@@ -57,12 +57,14 @@ class PriorMap:
 
 def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
     """Distances ``(K, S)`` from points ``(K, 2)`` to segments ``(S, 2, 2)``."""
-    a = segments[:, 0]
-    ab = segments[:, 1] - a
-    ap = points[:, None, :] - a[None]
-    t = np.clip((ap * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
-    d = ap - t[..., None] * ab
-    return np.sqrt((d * d).sum(-1))
+    ax, ay = segments[:, 0, 0], segments[:, 0, 1]
+    bx, by = segments[:, 1, 0] - ax, segments[:, 1, 1] - ay
+    px = points[:, 0:1] - ax
+    py = points[:, 1:2] - ay
+    t = np.clip((px * bx + py * by) / np.maximum(bx * bx + by * by, 1e-12), 0.0, 1.0)
+    dx = px - t * bx
+    dy = py - t * by
+    return np.sqrt(dx * dx + dy * dy)
 
 
 @dataclass(frozen=True)

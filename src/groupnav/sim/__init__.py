@@ -1,1 +1,28 @@
-"""sim subsystem."""
+"""sim subsystem: social-force crowd with groups, unicycle robot, walls, 2D lidar, scenarios.
+
+The navigation loop uses :class:`World` (``step(Command)``, ``scan()``,
+``prior_map()``); ground truth (``World.ground_truth()``) is for metrics only.
+"""
+
+from groupnav.sim.crowd import Crowd, SocialForceParams
+from groupnav.sim.lidar import Lidar, LidarConfig
+from groupnav.sim.robot import Command, Robot, RobotLimits, drive_to_goal
+from groupnav.sim.scenario import (
+    GroupSpec,
+    RobotSpec,
+    Scenario,
+    ScenarioWarning,
+    SpeedDist,
+    builtin_names,
+    load_scenario,
+    parse_scenario,
+    place,
+    random_scenario,
+)
+from groupnav.sim.world import GroundTruth, PoseNoise, World
+
+__all__ = [
+    "Command", "Crowd", "GroundTruth", "GroupSpec", "Lidar", "LidarConfig", "PoseNoise", "Robot", "RobotLimits",
+    "RobotSpec", "Scenario", "ScenarioWarning", "SocialForceParams", "SpeedDist", "World", "builtin_names",
+    "drive_to_goal", "load_scenario", "parse_scenario", "place", "random_scenario",
+]

@@ -1,11 +1,15 @@
 """Scan → person detections: prior-map subtraction, clustering, cluster centres with a size filter.
 
-Clustering is DBSCAN with ``min_samples = 1`` (every point a core point), i.e.
-the connected components of the ``eps``-neighbourhood graph, computed with a
-scipy KD-tree and ``csgraph.connected_components``; small clusters are then
-dropped by ``min_points``. This gives the same partition as
-``sklearn.cluster.DBSCAN(eps, min_samples=1)`` at a fraction of its per-call
-overhead (it runs on every scan at 10 Hz).
+Clustering links consecutive returns (in beam order) that are closer than
+``eps`` and takes the connected runs as clusters (jump-distance segmentation,
+the usual first stage of 2D-laser people detectors); the full circle's last and
+first runs are joined when they touch. For a scan this is the partition of
+``sklearn.cluster.DBSCAN(eps, min_samples=1)`` except where a body is cut in
+two by a nearer object (DBSCAN could rejoin the halves across the gap, here
+they stay apart and usually fail the size filter); it costs about 25 µs per
+scan where DBSCAN costs 2.4 ms and a KD-tree plus ``csgraph`` labelling about
+0.6 ms (measured on 225 points, see docs/sim.md). Small clusters are dropped
+by ``min_points``.
 
 A beam sees only the near side of a body, so the mean of a cluster's points
 lies short of the body's centre; for a circle of radius r seen from afar it
@@ -20,10 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
-
 from groupnav.perception.types import Detection, PriorMap, Scan
 
 
@@ -47,25 +47,42 @@ class DetectorConfig:
     centre_correction: bool = True
 
 
+_TRIG: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _beam_trig(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of the beam angles, cached for the last angle array seen (scans share it)."""
+    hit = _TRIG.get("last")
+    if hit is None or hit[0] is not angles:
+        hit = _TRIG["last"] = (angles, np.cos(angles), np.sin(angles))
+    return hit[1], hit[2]
+
+
 def foreground_points(scan: Scan, prior_map: PriorMap, config: DetectorConfig) -> np.ndarray:
     """Map-frame returns within ``max_range`` that the prior map does not explain ``(K, 2)``."""
     near = scan.ranges <= config.max_range
     r = scan.ranges[near]
-    a = scan.angles[near] + scan.pose[2]
-    pts = np.stack([scan.pose[0] + r * np.cos(a), scan.pose[1] + r * np.sin(a)], axis=1)
+    cos, sin = _beam_trig(scan.angles)
+    c, s = math.cos(scan.pose[2]), math.sin(scan.pose[2])
+    ca, sa = cos[near], sin[near]
+    pts = np.stack([scan.pose[0] + r * (ca * c - sa * s), scan.pose[1] + r * (sa * c + ca * s)], axis=1)
     if len(pts) == 0:
         return pts
     return pts[prior_map.distance(pts) > config.map_tolerance]
 
 
-def cluster(points: np.ndarray, eps: float) -> np.ndarray:
-    """Cluster label per point (connected components of the ``eps`` graph)."""
-    n = len(points)
-    if n == 0:
+def cluster(points: np.ndarray, eps: float, closed: bool = True) -> np.ndarray:
+    """Cluster label per point of a beam-ordered scan (runs of neighbours closer than ``eps``).
+
+    ``closed``: the scan covers the full circle, so its last and first points are neighbours.
+    """
+    if len(points) == 0:
         return np.zeros(0, int)
-    pairs = cKDTree(points).query_pairs(eps, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs), bool), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1]
+    step = np.diff(points, axis=0)
+    labels = np.concatenate([[0], np.cumsum(step[:, 0] ** 2 + step[:, 1] ** 2 > eps * eps)])
+    if closed and labels[-1] > 0 and np.sum((points[-1] - points[0]) ** 2) <= eps * eps:
+        labels[labels == labels[-1]] = 0
+    return labels
 
 
 def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None) -> list[Detection]:
@@ -74,11 +91,11 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
     pts = foreground_points(scan, prior_map, config)
     if len(pts) == 0:
         return []
-    labels = cluster(pts, config.eps)
+    labels = cluster(pts, config.eps, closed=len(scan.angles) * (scan.angles[1] - scan.angles[0]) > 2 * math.pi - 1e-6)
     k = labels.max() + 1
-    count = np.bincount(labels, minlength=k)
+    count = np.bincount(labels, minlength=k)  # a run merged across the wrap leaves an empty label
     centre = np.stack([np.bincount(labels, pts[:, 0], k), np.bincount(labels, pts[:, 1], k)], axis=1)
-    centre /= count[:, None]
+    centre /= np.maximum(count, 1)[:, None]
     # extents across and along the line of sight: a body's visible arc spans its
     # full width across the beam and about a radius along it
     away = centre - scan.pose[:2]
