@@ -117,3 +117,23 @@ def test_checkpoint_round_trip_weights_only(tmp_path):
     with pytest.raises(GroupnavError, match="cannot be read"):
         load_checkpoint(tmp_path / "junk.pt")
     assert not list(tmp_path.glob("*.tmp"))
+
+
+@pytest.mark.parametrize("model", ["sgan", "sgan-p"])
+def test_variety_step_gradient_equals_full_backward(model):
+    from groupnav.predict.training import variety_step
+
+    torch.manual_seed(0)
+    g, _ = build_networks(model_config(model))
+    traj, mask = windows()
+    batch = make_batch(traj, mask, 8)
+    loss, _ = variety_step(g, batch, 6, torch.Generator().manual_seed(3))
+    loss.backward()
+    fast = [p.grad.clone() for p in g.parameters()]
+    g.zero_grad()
+    full = g(batch, 6, torch.Generator().manual_seed(3))
+    reference, _ = variety_loss(full, batch.future_rel, batch.scene, batch.num_scenes)
+    reference.backward()
+    assert loss.item() == pytest.approx(reference.item(), rel=1e-5)
+    for a, p in zip(fast, g.parameters()):
+        torch.testing.assert_close(a, p.grad, rtol=1e-4, atol=1e-6)

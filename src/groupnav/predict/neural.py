@@ -68,7 +68,7 @@ class GeneratorPredictor(Predictor):
         if rng is not None:
             torch_gen = torch.Generator(device=self.device).manual_seed(int(rng.integers(2**62)))
         batch = make_batch(obs, mask, c.obs_len, self.device, with_future=False, goals=goals)
-        with torch.no_grad():
+        with torch.inference_mode():
             positions = integrate(self.generator(batch, num_samples, torch_gen), batch.obs[:, -1])
         out = np.zeros((num_samples, *mask.shape, pred_len, 2))
         out[:, mask] = positions.cpu().numpy()

@@ -136,39 +136,47 @@ class SGANGenerator(nn.Module):
             return z[:, batch.scene].reshape(k * batch.num_agents, c.noise_dim)
         return torch.randn(k * batch.num_agents, c.noise_dim, generator=generator, device=device)
 
-    def forward(self, batch: AgentBatch, num_samples: int = 1, generator: torch.Generator | None = None) -> torch.Tensor:
-        """(K, P, pred_len, 2) predicted displacements; the encoder runs once for all K."""
-        c = self.config
+    def encode(self, batch: AgentBatch) -> torch.Tensor:
+        """Decoder context per agent (P, decoder_h_dim − noise_dim), shared by all samples."""
         h_enc = self.encoder(batch.obs_rel)
-        context_in = h_enc
-        if c.pooling == "pool_net":
+        if self.config.pooling == "pool_net":
             pooled = self.pool(h_enc, batch.obs[:, -1], batch.pair_i, batch.pair_j)
-            context_in = torch.cat([h_enc, pooled], dim=1)
-        context = self.context(context_in).repeat(num_samples, 1)
-        h = torch.cat([context, self.noise(batch, num_samples, generator)], dim=1)
+            h_enc = torch.cat([h_enc, pooled], dim=1)
+        return self.context(h_enc)
+
+    def decode(self, batch: AgentBatch, context: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """(S, P, pred_len, 2) displacements for S = len(noise) / P noise draws."""
+        c = self.config
+        samples = noise.shape[0] // batch.num_agents
+        h = torch.cat([context.repeat(samples, 1), noise], dim=1)
         cell = torch.zeros_like(h)
-        rel = batch.obs_rel[:, -1].repeat(num_samples, 1)
-        pos = batch.obs[:, -1].repeat(num_samples, 1)
-        if c.pool_every_step and c.pooling == "pool_net":
-            rep = batch.repeat(num_samples)
+        rel = batch.obs_rel[:, -1].repeat(samples, 1)
+        step_pool = c.pool_every_step and c.pooling == "pool_net"
+        if step_pool:
+            rep = batch.repeat(samples)
+            pos = batch.obs[:, -1].repeat(samples, 1)
         # The embedding is linear, so it folds into the LSTM's input weights: the same
-        # function as embed-then-LSTMCell with a 2-wide instead of 16-wide input product.
-        w_in = self.decoder.weight_ih @ self.decoder_embed.weight  # (4h, 2)
+        # function as embed-then-LSTMCell, with a 2-wide instead of a 16-wide input product.
+        w_in = (self.decoder.weight_ih @ self.decoder_embed.weight).T  # (2, 4h)
         bias = self.decoder.weight_ih @ self.decoder_embed.bias + self.decoder.bias_ih + self.decoder.bias_hh
         w_hh = self.decoder.weight_hh.T
+        hd = c.decoder_h_dim
         out = []
         for _ in range(c.pred_len):
-            gates = torch.addmm(bias, rel, w_in.T) + h @ w_hh
-            in_gate, forget_gate, cell_gate, out_gate = gates.chunk(4, dim=1)
-            cell = torch.sigmoid(forget_gate) * cell + torch.sigmoid(in_gate) * torch.tanh(cell_gate)
-            h = torch.sigmoid(out_gate) * torch.tanh(cell)
+            gates = torch.addmm(torch.addmm(bias, rel, w_in), h, w_hh)
+            sig = torch.sigmoid(gates)  # the gate order is input, forget, cell, output
+            cell = sig[:, hd : 2 * hd] * cell + sig[:, :hd] * torch.tanh(gates[:, 2 * hd : 3 * hd])
+            h = sig[:, 3 * hd :] * torch.tanh(cell)
             rel = self.hidden2pos(h)
-            pos = pos + rel
             out.append(rel)
-            if c.pool_every_step and c.pooling == "pool_net":
-                pooled = self.step_pool(h, pos, rep.pair_i, rep.pair_j)
-                h = self.step_mlp(torch.cat([h, pooled], dim=1))
-        return torch.stack(out, dim=1).view(num_samples, batch.num_agents, c.pred_len, 2)
+            if step_pool:
+                pos = pos + rel
+                h = self.step_mlp(torch.cat([h, self.step_pool(h, pos, rep.pair_i, rep.pair_j)], dim=1))
+        return torch.stack(out, dim=1).view(samples, batch.num_agents, c.pred_len, 2)
+
+    def forward(self, batch: AgentBatch, num_samples: int = 1, generator: torch.Generator | None = None) -> torch.Tensor:
+        """(K, P, pred_len, 2) predicted displacements; the encoder runs once for all K."""
+        return self.decode(batch, self.encode(batch), self.noise(batch, num_samples, generator))
 
 
 class SGANDiscriminator(nn.Module):

@@ -138,6 +138,69 @@ class TrainingDiverged(GroupnavError):
     pass
 
 
+def variety_step(generator, batch, best_k: int, noise: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """The best-of-k L2 loss and one random sample (the last) for the adversarial loss.
+
+    The minimum over k passes gradient only to each scene's best sample, so the k
+    samples are decoded without autograd, and only the chosen ones (plus the
+    adversarial sample) are decoded again with it: the same loss and the same
+    gradient as back-propagating through all k, for about a third of the work.
+    """
+    context = generator.encode(batch)
+    z = generator.noise(batch, best_k, noise)
+    p = batch.num_agents
+    with torch.no_grad():
+        _, best = variety_loss(generator.decode(batch, context, z), batch.future_rel, batch.scene, batch.num_scenes)
+    rows = best[batch.scene] * p + torch.arange(p, device=z.device)
+    chosen = generator.decode(batch, context, torch.cat([z[rows], z[(best_k - 1) * p :]]))
+    loss, _ = variety_loss(chosen[:1], batch.future_rel, batch.scene, batch.num_scenes)
+    return loss, chosen[1]
+
+
+def train_step(generator, discriminator, opt_g, opt_d, batch, config: TrainConfig, noise: torch.Generator) -> dict:
+    """One iteration: ``d_steps`` discriminator steps, then one generator step.
+
+    Returns the losses. The generator is stepped only when they are finite, so a
+    diverging batch leaves its weights as they were.
+    """
+    losses: dict[str, float] = {}
+    real_traj = torch.cat([batch.obs, batch.future], dim=1)
+    real_rel = torch.cat([batch.obs_rel, batch.future_rel], dim=1)
+
+    def score(rel: torch.Tensor) -> torch.Tensor:
+        traj = torch.cat([batch.obs, integrate(rel[None], batch.obs[:, -1])[0]], dim=1)
+        return discriminator(traj, torch.cat([batch.obs_rel, rel], dim=1), batch)
+
+    if config.adv_weight > 0:
+        for _ in range(config.d_steps):
+            with torch.no_grad():
+                fake_rel = generator(batch, 1, noise)[0]
+            loss_d = smoothed_bce(discriminator(real_traj, real_rel, batch), True, noise) + smoothed_bce(
+                score(fake_rel), False, noise
+            )
+            opt_d.zero_grad(set_to_none=True)
+            loss_d.backward()
+            if config.clip_d > 0:
+                torch.nn.utils.clip_grad_norm_(discriminator.parameters(), config.clip_d)
+            opt_d.step()
+            losses["d"] = loss_d.item()
+
+    loss_l2, fake_rel = variety_step(generator, batch, config.best_k, noise)
+    loss_g = config.l2_weight * loss_l2
+    losses["l2"] = loss_l2.item()
+    if config.adv_weight > 0:
+        loss_adv = smoothed_bce(score(fake_rel), True, noise)
+        loss_g = loss_g + config.adv_weight * loss_adv
+        losses["g_adv"] = loss_adv.item()
+    opt_g.zero_grad(set_to_none=True)
+    loss_g.backward()
+    if config.clip_g > 0:
+        torch.nn.utils.clip_grad_norm_(generator.parameters(), config.clip_g)
+    if all(math.isfinite(v) for v in losses.values()):
+        opt_g.step()
+    return losses
+
+
 def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
           data_dir: str | os.PathLike | None = None, progress: bool = True) -> dict:
     """Train; returns a summary with the best validation metrics and timing."""
@@ -189,44 +252,12 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
     start, start_iteration = time.perf_counter(), iteration
     status = "finished"
     bar = tqdm(total=total, initial=iteration, desc=f"train {config.model} {config.split}", disable=not progress)
-    losses: dict[str, float] = {}
     while iteration < total:
         epoch, step = divmod(iteration, per_epoch)
         order = _epoch_order(config.seed, epoch, train_set.num_windows)
         idx = order[step * config.batch_size : (step + 1) * config.batch_size]
         batch = make_batch(train_set.traj[idx], train_set.mask[idx], config.obs_len, device)
-        real_traj = torch.cat([batch.obs, batch.future], dim=1)
-        real_rel = torch.cat([batch.obs_rel, batch.future_rel], dim=1)
-
-        if config.adv_weight > 0:
-            for _ in range(config.d_steps):
-                with torch.no_grad():
-                    fake_rel = generator(batch, 1, noise)[0]
-                fake_traj = torch.cat([batch.obs, integrate(fake_rel[None], batch.obs[:, -1])[0]], dim=1)
-                loss_d = smoothed_bce(discriminator(real_traj, real_rel, batch), True, noise) + smoothed_bce(
-                    discriminator(fake_traj, torch.cat([batch.obs_rel, fake_rel], dim=1), batch), False, noise
-                )
-                opt_d.zero_grad(set_to_none=True)
-                loss_d.backward()
-                if config.clip_d > 0:
-                    torch.nn.utils.clip_grad_norm_(discriminator.parameters(), config.clip_d)
-                opt_d.step()
-                losses["d"] = loss_d.item()
-
-        pred_rel = generator(batch, config.best_k, noise)
-        loss_l2, _ = variety_loss(pred_rel, batch.future_rel, batch.scene, batch.num_scenes)
-        loss_g = config.l2_weight * loss_l2
-        if config.adv_weight > 0:
-            fake_rel = pred_rel[-1]
-            fake_traj = torch.cat([batch.obs, integrate(fake_rel[None], batch.obs[:, -1])[0]], dim=1)
-            loss_adv = smoothed_bce(discriminator(fake_traj, torch.cat([batch.obs_rel, fake_rel], dim=1), batch), True, noise)
-            loss_g = loss_g + config.adv_weight * loss_adv
-            losses["g_adv"] = loss_adv.item()
-        opt_g.zero_grad(set_to_none=True)
-        loss_g.backward()
-        if config.clip_g > 0:
-            torch.nn.utils.clip_grad_norm_(generator.parameters(), config.clip_g)
-        losses["l2"] = loss_l2.item()
+        losses = train_step(generator, discriminator, opt_g, opt_d, batch, config, noise)
         if not all(math.isfinite(v) for v in losses.values()):
             bar.close()
             log.close()
@@ -234,7 +265,6 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
                 f"training diverged at iteration {iteration} (losses {losses}); the last good "
                 f"checkpoint is kept in {last_path if last_path.exists() else out}"
             )
-        opt_g.step()
         iteration += 1
         bar.update(1)
         bar.set_postfix({k: f"{v:.3f}" for k, v in losses.items()})
