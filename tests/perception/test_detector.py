@@ -1,0 +1,75 @@
+import math
+
+import numpy as np
+import pytest
+from sklearn.cluster import DBSCAN
+
+from groupnav.perception.detector import DetectorConfig, cluster, detect, foreground_points
+from groupnav.perception.types import PriorMap, Scan
+from groupnav.sim.lidar import Lidar, LidarConfig
+
+BOX = np.array([[[0, 0], [12, 0]], [[12, 0], [12, 8]], [[12, 8], [0, 8]], [[0, 8], [0, 0]]], float)
+
+
+def _scan(people, radius=0.19, pose=(2.0, 4.0, 0.3), noise=0.0, seed=0):
+    lidar = Lidar(LidarConfig(noise_std=noise))
+    people = np.asarray(people, float).reshape(-1, 2)
+    r = lidar.cast(np.array(pose[:2]), pose[2], BOX, people, np.full(len(people), radius))
+    if noise:
+        r = r + np.random.default_rng(seed).normal(0, noise, len(r))
+    return Scan(0.0, lidar.angles, r, np.array(pose), 30.0)
+
+
+def test_map_subtraction_leaves_only_people():
+    assert len(foreground_points(_scan([]), PriorMap(BOX), DetectorConfig())) == 0
+    assert len(foreground_points(_scan([[6.0, 4.0]]), PriorMap(BOX), DetectorConfig())) > 10
+
+
+def test_centres_are_unbiased_for_round_bodies():
+    people = [[6.0, 4.0], [8.0, 6.5], [5.0, 1.5]]
+    dets = detect(_scan(people, noise=0.02), PriorMap(BOX))
+    assert len(dets) == 3
+    got = np.array(sorted(d.position.tolist() for d in dets))
+    np.testing.assert_allclose(got, np.array(sorted(people)), atol=0.04)
+    assert all(0.3 < d.width < 0.45 for d in dets)
+
+
+def test_size_filter_drops_small_and_large_clusters():
+    walls = np.concatenate([BOX, [[[6.0, 2.0], [6.0, 6.0]]]])  # a 4 m board not in the prior map
+    scan_board = Scan(0.0, Lidar(LidarConfig()).angles,
+                      Lidar(LidarConfig()).cast(np.array([2.0, 4.0]), 0.0, walls, np.zeros((0, 2)), np.zeros(0)),
+                      np.array([2.0, 4.0, 0.0]), 30.0)
+    assert detect(scan_board, PriorMap(BOX)) == []
+    pole = _scan([[10.0, 4.0]], radius=0.01)
+    assert detect(pole, PriorMap(BOX)) == []
+
+
+def test_side_by_side_people_are_separate():
+    dets = detect(_scan([[7.0, 3.65], [7.0, 4.35]], pose=(2.0, 4.0, 0.0)), PriorMap(BOX))
+    assert len(dets) == 2
+
+
+def test_scan_order_clustering_matches_dbscan_without_occlusion():
+    rng = np.random.default_rng(1)
+    people = rng.uniform([3, 1], [11, 7], (8, 2))
+    scan = _scan(people, noise=0.01)
+    pts = foreground_points(scan, PriorMap(BOX), DetectorConfig())
+    ours = cluster(pts, 0.15)
+    ref = DBSCAN(eps=0.15, min_samples=1).fit_predict(pts)
+    # same partition: a bijection between labels
+    pairs = set(zip(ours.tolist(), ref.tolist()))
+    assert len(pairs) == len(set(ours.tolist())) == len(set(ref.tolist()))
+
+
+def test_full_circle_wraps_around():
+    pts = np.array([[1.0, 0.01], [1.0, 0.05], [3.0, 3.0], [1.0, -0.03]])
+    labels = cluster(pts, 0.1, closed=True)
+    assert labels[0] == labels[1] == labels[3] != labels[2]
+    assert cluster(pts, 0.1, closed=False)[3] != labels[0]
+
+
+def test_registration_uses_the_pose():
+    scan = Scan(0.0, np.array([0.0, math.pi / 2]), np.array([1.0, np.inf]), np.array([1.0, 2.0, math.pi / 2]), 30.0)
+    np.testing.assert_allclose(scan.points_map(), [[1.0, 3.0]], atol=1e-12)
+    np.testing.assert_allclose(scan.points_sensor(), [[1.0, 0.0]], atol=1e-12)
+    assert PriorMap(BOX).distance(np.array([[1.0, 4.0]]))[0] == pytest.approx(1.0)
