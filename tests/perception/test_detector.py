@@ -73,3 +73,18 @@ def test_registration_uses_the_pose():
     np.testing.assert_allclose(scan.points_map(), [[1.0, 3.0]], atol=1e-12)
     np.testing.assert_allclose(scan.points_sensor(), [[1.0, 0.0]], atol=1e-12)
     assert PriorMap(BOX).distance(np.array([[1.0, 4.0]]))[0] == pytest.approx(1.0)
+
+
+def test_leg_pairs_merge_into_one_person():
+    from groupnav.sim.lidar import body_circles
+
+    cfg = LidarConfig(legs=True, noise_std=0.0)
+    people = np.array([[6.0, 3.0], [7.0, 5.5]])
+    legs, radii = body_circles(cfg, people, np.array([[0.0, 1.0], [1.0, 0.0]]), np.full(2, 0.27), np.array([0.1, 0.4]))
+    lidar = Lidar(cfg)
+    scan = Scan(0.0, lidar.angles, lidar.cast(np.array([2.0, 4.0]), 0.0, BOX, legs, radii), np.array([2.0, 4.0, 0.0]),
+                30.0)
+    assert len(detect(scan, PriorMap(BOX))) == 4  # each leg on its own
+    merged = detect(scan, PriorMap(BOX), DetectorConfig(merge_radius=0.45))
+    got = np.array(sorted(d.position.tolist() for d in merged))
+    np.testing.assert_allclose(got, people, atol=0.15)

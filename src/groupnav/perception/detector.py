@@ -24,6 +24,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
 from groupnav.perception.types import Detection, PriorMap, Scan
 
 
@@ -36,6 +39,8 @@ class DetectorConfig:
     (larger than the beam spacing at ``max_range``, smaller than the gap
     between people walking side by side). A cluster is a person candidate if it
     has at least ``min_points`` returns and a width in [``min_width``, ``max_width``].
+    ``merge_radius`` (for a lidar at leg height, about 0.45 m) joins kept
+    clusters whose centres are closer than that into one person at their mean.
     """
 
     map_tolerance: float = 0.2
@@ -45,6 +50,7 @@ class DetectorConfig:
     min_width: float = 0.05
     max_width: float = 0.9
     centre_correction: bool = True
+    merge_radius: float | None = None  # m: join clusters this close into one person (legs); None: off
 
 
 _TRIG: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -110,7 +116,20 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
     centre, width, count, away = centre[keep], width[keep], count[keep], away[keep]
     if config.centre_correction:
         centre = centre + (math.pi / 8.0) * width[:, None] * away
+    if config.merge_radius is not None and len(centre) > 1:
+        centre, width, count = _merge(centre, width, count, config.merge_radius)
     return [Detection(c, float(w), int(n)) for c, w, n in zip(centre, width, count)]
+
+
+def _merge(centre: np.ndarray, width: np.ndarray, count: np.ndarray, radius: float):
+    """Joins clusters within ``radius`` of each other (e.g. two legs): mean centre, overall width."""
+    d = np.sqrt(((centre[:, None] - centre[None]) ** 2).sum(-1))
+    n, labels = connected_components(csr_matrix(d < radius), directed=False)
+    size = np.bincount(labels, minlength=n)
+    merged = np.stack([np.bincount(labels, centre[:, 0], n), np.bincount(labels, centre[:, 1], n)], 1) / size[:, None]
+    span = np.zeros(n)
+    np.maximum.at(span, labels, np.sqrt(((centre - merged[labels]) ** 2).sum(1)) * 2 + width)
+    return merged, span, np.bincount(labels, count, n).astype(int)
 
 
 def _extent(values: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:

@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from groupnav.errors import GroupnavError
-from groupnav.perception import Perception
+from groupnav.perception import DetectorConfig, Perception
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.lidar import LidarConfig
 from groupnav.sim.robot import drive_to_goal
@@ -22,6 +22,7 @@ from groupnav.sim.scenario import Scenario, builtin_names, load_scenario, place,
 from groupnav.sim.track_eval import run_tracking_episode
 from groupnav.sim.world import PoseNoise, World
 
+LEG_MERGE_RADIUS = 0.45  # m: with --legs, clusters this close are one person's two legs
 TRACK_EVAL_KEYS = ("scenario", "seed", "mota", "motp", "id_switches", "id_switches_per_100_track_s", "recall")
 
 
@@ -139,7 +140,8 @@ def _cmd_track_eval(args: argparse.Namespace) -> int:
     lidar = LidarConfig(noise_std=args.range_noise, legs=args.legs)
     pose_noise = PoseNoise(xy_std=args.pose_xy_std, yaw_std_deg=args.pose_yaw_std_deg)
     world = World(scenario, lidar=lidar, pose_noise=pose_noise)
-    result = run_tracking_episode(world, Perception(world.prior_map()), radius=args.radius,
+    detector = DetectorConfig(merge_radius=LEG_MERGE_RADIUS) if args.legs else None
+    result = run_tracking_episode(world, Perception(world.prior_map(), detector), radius=args.radius,
                                   threshold=args.threshold)
     out = {"scenario": scenario.name, "seed": world.seed, **result}
     if args.json:
@@ -176,7 +178,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="localisation error std per axis in m (default %(default)s)")
     q.add_argument("--pose-yaw-std-deg", type=float, default=PoseNoise.yaw_std_deg,
                    help="localisation heading error std in degrees (default %(default)s)")
-    q.add_argument("--legs", action="store_true", help="people appear to the lidar as two legs")
+    q.add_argument("--legs", action="store_true", help="people appear to the lidar as two legs (the detector then pairs clusters within 0.45 m)")
     q.add_argument("--radius", type=float, default=10.0, help="evaluate pedestrians within this range (m)")
     q.add_argument("--threshold", type=float, default=0.5, help="match distance (m)")
     q.add_argument("--details", action="store_true", help="with --json: add misses, false positives, counts")

@@ -28,7 +28,7 @@ class LidarConfig:
     legs: bool = False
     leg_radius: float = 0.06  # m
     leg_offset: float = 0.1  # m, each leg's lateral offset from the body centre
-    stride: float = 0.25  # m, fore-aft swing amplitude of a leg
+    stride: float = 0.15  # m, fore-aft swing amplitude of a leg
     step_length: float = 0.7  # m walked per full gait cycle
 
     def angles(self) -> np.ndarray:
