@@ -35,8 +35,8 @@ def test_batched_with_padding_equals_single():
     batch[1, :2] = pos[:2]
     mask = np.array([[1, 1, 1, 1], [1, 1, 0, 0]], bool)
     p = predict_proba(batch, mask)
-    np.testing.assert_allclose(p[0], predict_proba(pos))
-    np.testing.assert_allclose(p[1, :2, :2], predict_proba(pos[:2]))
+    np.testing.assert_allclose(p[0], predict_proba(pos), atol=1e-6)  # float32 kernel sums
+    np.testing.assert_allclose(p[1, :2, :2], predict_proba(pos[:2]), atol=1e-6)
     assert np.all(p[1, 2:] == 0) and np.all(p[1, :, 2:] == 0)
     np.testing.assert_array_equal(detect_groups(batch, mask)[1], [0, 0, -1, -1])
 

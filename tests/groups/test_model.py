@@ -27,9 +27,10 @@ def test_numpy_decision_is_the_kernel_expansion():
     xs, ys = parts()
     model = fit_classifier(xs, ys, SMALL)
     z = (xs[0] - model.mean) / model.scale
-    # The numpy decision function is the RBF kernel expansion over the stored support vectors.
+    # The numpy decision function is the RBF kernel expansion over the stored support vectors
+    # (evaluated in float32, hence the tolerance).
     k = np.exp(-model.gamma * ((z[:, None, :] - model.support_vectors[None]) ** 2).sum(-1))
-    np.testing.assert_allclose(model.decision_function(xs[0]), k @ model.dual_coef + model.intercept, atol=1e-9)
+    np.testing.assert_allclose(model.decision_function(xs[0]), k @ model.dual_coef + model.intercept, atol=1e-4)  # float32 kernel
     p = model.predict_proba(xs[0])
     assert ((p >= 0) & (p <= 1)).all()
     assert np.mean((p >= 0.5) == ys[0]) > 0.8

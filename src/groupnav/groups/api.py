@@ -50,9 +50,11 @@ def predict_proba(
     model = model or default_model()
     positions = np.asarray(positions, dtype=float)
     valid = _valid_samples(positions, mask)
-    feats, pair_ok, (rows, cols) = windows_pair_features(positions, valid, model.feature_config)
-    p = np.zeros(pair_ok.shape)
-    p[pair_ok] = model.predict_proba(feats[pair_ok])
+    feats, selected, (rows, cols) = windows_pair_features(
+        positions, valid, model.feature_config, max_distance=model.gate_distance
+    )
+    p = np.zeros(selected.shape)
+    p[selected] = model.predict_proba(feats.reshape(-1, feats.shape[-1]))
     n = positions.shape[-3]
     out = np.zeros(positions.shape[:-3] + (n, n))
     out[..., rows, cols] = p

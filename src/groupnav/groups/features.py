@@ -169,13 +169,18 @@ def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def windows_pair_features(
-    positions: np.ndarray, valid: np.ndarray, config: FeatureConfig = FeatureConfig()
+    positions: np.ndarray,
+    valid: np.ndarray,
+    config: FeatureConfig = FeatureConfig(),
+    max_distance: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """Features of all unordered pairs of (..., N, T, 2) windows.
+    """Features of the unordered pairs of (..., N, T, 2) windows that share a sample and are
+    at most ``max_distance`` apart at their last common sample (the classifier's gate:
+    farther pairs are never scored, so their features are not computed).
 
-    Returns ``(features (..., K, F), pair_valid (..., K), (rows, cols))`` with
-    K = N(N−1)/2 and ``rows < cols`` the pair indices; a pair is valid when the two
-    share at least one sample.
+    Returns ``(features (S, F), selected (..., K) bool, (rows, cols))`` with
+    K = N(N−1)/2, ``rows < cols`` the pair indices and S = ``selected.sum()``, the
+    features listed in the order of ``np.nonzero(selected)``.
     """
     pos = np.where(valid[..., None], positions, 0.0)
     vel = agent_velocities(pos, valid, config.dt)
@@ -184,7 +189,20 @@ def windows_pair_features(
     # Time-major agent block (5, T, ..., N): x, y, vx, vy, valid; two gathers give all pairs.
     block = np.moveaxis(np.concatenate([pos, vel, valid[..., None]], axis=-1), (-1, -2), (0, 1))
     i_side, j_side = np.take(block, rows, axis=-1), np.take(block, cols, axis=-1)
+    n_t = block.shape[1]
     m = (i_side[4] * j_side[4]).astype(bool)
-    dx, dy = (j_side[0] - i_side[0]) * m, (j_side[1] - i_side[1]) * m
-    feats = time_major_features(dx, dy, i_side[2], i_side[3], j_side[2], j_side[3], m, config)
-    return feats, m.any(0), (rows, cols)
+    dx, dy = j_side[0] - i_side[0], j_side[1] - i_side[1]
+    last = (n_t - 1 - np.argmax(m[::-1], axis=0))[None]
+    d_last = np.hypot(np.take_along_axis(dx, last, 0), np.take_along_axis(dy, last, 0))[0]
+    selected = m.any(0) & (d_last <= max_distance)
+    if np.all(selected):
+        pick = (slice(None),) + (Ellipsis,)
+        shape = selected.shape + (N_FEATURES,)
+    else:
+        pick = (slice(None), selected)
+        shape = (int(selected.sum()), N_FEATURES)
+    m = m[pick]
+    feats = time_major_features(
+        dx[pick] * m, dy[pick] * m, i_side[2][pick], i_side[3][pick], j_side[2][pick], j_side[3][pick], m, config
+    )
+    return feats.reshape(shape), selected, (rows, cols)
