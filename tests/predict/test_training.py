@@ -11,33 +11,6 @@ from groupnav.errors import GroupnavError
 from groupnav.predict.training import TrainingDiverged, load_train_config, train
 
 
-def scene_rows(rng, frames=120, peds=40, life=20, scale=1.0):
-    """Straight walkers, each alive for ``life`` frames from a random start: many
-    distinct headings and speeds, so a model has to learn the rule, not the lines."""
-    rows = []
-    for p in range(peds):
-        first = rng.integers(0, frames - life)
-        start = rng.uniform(-5, 5, 2)
-        heading = rng.uniform(0, 2 * np.pi)
-        speed = rng.uniform(0.2, 0.6)
-        for f in range(life):
-            x, y = scale * (start + f * speed * np.array([np.cos(heading), np.sin(heading)]))
-            rows.append(f"{(first + f) * 10}\t{p}\t{x:.4f}\t{y:.4f}\n")
-    return "".join(rows)
-
-
-@pytest.fixture
-def tiny_root(tmp_path):
-    rng = np.random.default_rng(0)
-    root = tmp_path / "data"
-    for folder, name in (("all_data", "biwi_eth.txt"), ("all_data", "other.txt"),
-                         ("train", "other_train.txt"), ("val", "other_val.txt"),
-                         ("train", "biwi_eth_train.txt"), ("val", "biwi_eth_val.txt")):
-        (root / "eth_ucy" / folder).mkdir(parents=True, exist_ok=True)
-        (root / "eth_ucy" / folder / name).write_text(scene_rows(rng))
-    return root
-
-
 def quick_config(**kw):
     base = dict(model="sgan", split="eth", epochs=12, batch_size=8, eval_every=20, best_k=4,
                 val_samples=4, lr_g=3e-3, threads=1)
@@ -64,7 +37,7 @@ def test_resume_continues_exactly(tiny_root, tmp_path):
         torch.testing.assert_close(a[key], b[key])
 
 
-def test_nan_loss_stops_and_keeps_last_good(tmp_path):
+def test_nan_loss_stops_and_keeps_last_good(tmp_path, scene_rows):
     rng = np.random.default_rng(0)
     root = tmp_path / "data"
     for folder, name, scale in (("all_data", "biwi_eth.txt", 1), ("train", "x_train.txt", 1e25), ("val", "x_val.txt", 1)):

@@ -35,6 +35,7 @@ class AgentBatch:
     future: torch.Tensor | None = None
     future_rel: torch.Tensor | None = None
     goals: torch.Tensor | None = None  # (P, 2) absolute goal positions
+    pair_same_group: torch.Tensor | None = None  # (Q,) bool, i and j in the same social group
 
     @property
     def num_agents(self) -> int:
@@ -58,6 +59,7 @@ class AgentBatch:
             future=rep(self.future),
             future_rel=rep(self.future_rel),
             goals=rep(self.goals),
+            pair_same_group=rep(self.pair_same_group),
         )
 
 
@@ -89,8 +91,10 @@ def make_batch(
     device: torch.device | str = "cpu",
     with_future: bool = True,
     goals: np.ndarray | None = None,
+    same_group: np.ndarray | None = None,
 ) -> AgentBatch:
-    """An ``AgentBatch`` from padded windows: ``traj`` (W, N, T, 2), ``mask`` (W, N).
+    """An ``AgentBatch`` from padded windows: ``traj`` (W, N, T, 2), ``mask`` (W, N),
+    optional ``goals`` (W, N, 2) and ``same_group`` (W, N, N) flags.
 
     ``traj`` may hold only the observation when ``with_future`` is False.
     """
@@ -101,6 +105,10 @@ def make_batch(
     scene = np.repeat(np.arange(len(counts)), counts)
     pair_i, pair_j = scene_pairs(counts)
     rel = displacements(flat)
+    pair_same = None
+    if same_group is not None:
+        slot = ragged_arange(counts)
+        pair_same = same_group[keep][scene[pair_i], slot[pair_i], slot[pair_j]].astype(bool)
 
     def t(x: np.ndarray, dtype=torch.float32) -> torch.Tensor:
         return torch.as_tensor(np.ascontiguousarray(x), dtype=dtype, device=device)
@@ -115,4 +123,5 @@ def make_batch(
         future=t(flat[:, obs_len:]) if with_future else None,
         future_rel=t(rel[:, obs_len:]) if with_future else None,
         goals=None if goals is None else t(goals[keep][mask]),
+        pair_same_group=None if pair_same is None else t(pair_same, torch.bool),
     )

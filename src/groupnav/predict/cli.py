@@ -138,7 +138,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser("train", help="train a neural predictor on a split's train files")
-    tr.add_argument("--model", required=True, choices=["sgan", "sgan-p"])
+    tr.add_argument("--model", required=True, choices=["sgan", "sgan-p", "navigan", "group-navigan"])
     tr.add_argument("--split", required=True, help=f"leave-one-out split: {', '.join(SPLITS)}")
     tr.add_argument("--config", help="TOML file of TrainConfig keys, with a [model] table for the architecture")
     tr.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key (model.KEY for the architecture); repeatable")

@@ -7,35 +7,48 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch import nn
 
 from groupnav.errors import GroupnavError
 from groupnav.predict.base import Predictor
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint
+from groupnav.predict.navigan import NaviGANConfig, NaviGANGenerator
 from groupnav.predict.sgan import SGANConfig, SGANDiscriminator, SGANGenerator, integrate
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 
-# CLI name → architecture overrides on top of the dataclass defaults.
-PRESETS: dict[str, dict] = {
-    "sgan": {"pooling": "none"},  # Social GAN 20V
-    "sgan-p": {"pooling": "pool_net"},  # Social GAN 20VP
+# CLI name → (architecture class, overrides on top of its defaults).
+PRESETS: dict[str, tuple[type, dict]] = {
+    "sgan": (SGANConfig, {"pooling": "none"}),  # Social GAN 20V
+    "sgan-p": (SGANConfig, {"pooling": "pool_net"}),  # Social GAN 20VP
+    "navigan": (NaviGANConfig, {"pooling": "pool_net"}),  # Navi-GAN: intention + social force
+    "group-navigan": (NaviGANConfig, {"pooling": "group"}),  # Group-Navi GAN: group pooling
 }
+GENERATORS = {SGANConfig: SGANGenerator, NaviGANConfig: NaviGANGenerator}
 
 
-def model_config(model: str, overrides: dict | None = None) -> SGANConfig:
+def model_config(model: str, overrides: dict | None = None) -> SGANConfig | NaviGANConfig:
     if model not in PRESETS:
         raise GroupnavError(f"unknown neural model {model!r}; valid: {', '.join(PRESETS)}")
+    cls, preset = PRESETS[model]
     try:
-        return SGANConfig(**{**PRESETS[model], **(overrides or {})})
+        return cls(**{**preset, **(overrides or {})})
     except TypeError as exc:
         raise GroupnavError(f"model config: {exc}") from None
     except ValueError as exc:
         raise GroupnavError(str(exc)) from None
 
 
-def build_networks(config: SGANConfig) -> tuple[SGANGenerator, SGANDiscriminator]:
-    return SGANGenerator(config), SGANDiscriminator(config)
+def build_networks(config: SGANConfig | NaviGANConfig) -> tuple[nn.Module, SGANDiscriminator]:
+    return GENERATORS[type(config)](config), SGANDiscriminator(config)
+
+
+def same_group_flags(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """I_ij (W, N, N) bool of observed windows, from the shipped group classifier."""
+    from groupnav.groups.api import detect_groups, same_group_matrix
+
+    return same_group_matrix(detect_groups(obs, mask)).astype(bool)
 
 
 def data_protocol(split: str | None, obs_len: int, pred_len: int) -> dict:
@@ -48,15 +61,20 @@ def shipped_weights(model: str, split: str, obs_len: int = 8, pred_len: int = 8)
 
 
 class GeneratorPredictor(Predictor):
-    """Any trained generator; samples are drawn with a torch generator seeded from ``rng``."""
+    """Any trained generator; samples are drawn with a torch generator seeded from ``rng``.
+
+    Group-pooling models get I_ij from ``groupnav.groups`` on the observed window.
+    """
 
     stochastic = True
 
-    def __init__(self, name: str, generator: SGANGenerator, device: str = "cpu") -> None:
+    def __init__(self, name: str, generator: nn.Module, device: str = "cpu") -> None:
         self.name = name
         self.generator = generator.eval().to(device)
         self.device = device
         self.config = generator.config
+        self.uses_goals = getattr(generator, "uses_goals", False)
+        self.uses_groups = getattr(self.config, "pooling", None) == "group"
 
     def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None):
         c = self.config
@@ -67,7 +85,11 @@ class GeneratorPredictor(Predictor):
         torch_gen = None
         if rng is not None:
             torch_gen = torch.Generator(device=self.device).manual_seed(int(rng.integers(2**62)))
-        batch = make_batch(obs, mask, c.obs_len, self.device, with_future=False, goals=goals)
+        if self.uses_goals and goals is None:
+            raise GroupnavError(f"{self.name} is goal-conditioned: pass goals (W, N, 2)")
+        same_group = same_group_flags(obs, mask) if self.uses_groups else None
+        batch = make_batch(obs, mask, c.obs_len, self.device, with_future=False,
+                           goals=goals if self.uses_goals else None, same_group=same_group)
         with torch.inference_mode():
             positions = integrate(self.generator(batch, num_samples, torch_gen), batch.obs[:, -1])
         out = np.zeros((num_samples, *mask.shape, pred_len, 2))

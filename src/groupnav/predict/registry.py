@@ -36,6 +36,8 @@ MODELS: dict[str, ModelSpec] = {
     "cv-s": ModelSpec(lambda split, ckpt: NoisyHeadingCVPredictor(), description="constant velocity, heading noise 25°"),
     "sgan": ModelSpec(_neural("sgan"), description="Social GAN 20V (no pooling)"),
     "sgan-p": ModelSpec(_neural("sgan-p"), description="Social GAN 20VP (pool_net at the end of observation)"),
+    "navigan": ModelSpec(_neural("navigan"), uses_goals=True, description="Navi-GAN: intention + social force"),
+    "group-navigan": ModelSpec(_neural("group-navigan"), uses_goals=True, description="Group-Navi GAN: group pooling"),
 }
 
 

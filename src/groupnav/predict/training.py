@@ -25,11 +25,11 @@ from tqdm import tqdm
 from groupnav.data.splits import check_split, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
-from groupnav.eval.prediction import evaluate_predictor
+from groupnav.eval.prediction import evaluate_predictor, goals_for
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
 from groupnav.predict.losses import smoothed_bce, variety_loss
-from groupnav.predict.neural import GeneratorPredictor, build_networks, data_protocol, model_config
+from groupnav.predict.neural import GeneratorPredictor, build_networks, data_protocol, model_config, same_group_flags
 from groupnav.predict.sgan import integrate
 
 
@@ -58,6 +58,7 @@ class TrainConfig:
     device: str = "auto"  # auto: CUDA when present
     threads: int = 0  # torch CPU threads (0: torch's default)
     max_minutes: float = 0.0  # wall-clock budget (0: none); the run stops cleanly and can resume
+    train_goal: str = "final"  # goal-conditioned models: "final" (true final position) or "cv" (extrapolated)
     model_overrides: dict = field(default_factory=dict)  # architecture keys (SGANConfig)
 
     def __post_init__(self) -> None:
@@ -65,6 +66,8 @@ class TrainConfig:
         head, _, tail = self.select_metric.rpartition("_")
         if head not in reductions or tail not in ("ade", "fde"):
             raise GroupnavError(f"select_metric must be <k1|scene_min|per_ped>_<ade|fde>, got {self.select_metric!r}")
+        if self.train_goal not in ("final", "cv"):
+            raise GroupnavError(f"train_goal must be 'final' or 'cv', got {self.train_goal!r}")
         for name in ("batch_size", "epochs", "best_k", "eval_every", "d_steps", "val_samples"):
             if getattr(self, name) < 1:
                 raise GroupnavError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -222,6 +225,11 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
     noise = torch.Generator(device=device).manual_seed(config.seed)
     protocol = data_protocol(config.split, config.obs_len, config.pred_len)
 
+    uses_goals = getattr(generator, "uses_goals", False)
+    goal_mode = {"final": "oracle", "cv": "cv"}[config.train_goal] if uses_goals else "none"
+    train_goals = goals_for(train_set, goal_mode)
+    same_group = same_group_flags(train_set.obs, train_set.mask) if getattr(arch, "pooling", "") == "group" else None
+
     per_epoch = math.ceil(train_set.num_windows / config.batch_size)
     total = config.epochs * per_epoch
     iteration, best, history, elapsed_before = 0, math.inf, [], 0.0
@@ -256,7 +264,11 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
         epoch, step = divmod(iteration, per_epoch)
         order = _epoch_order(config.seed, epoch, train_set.num_windows)
         idx = order[step * config.batch_size : (step + 1) * config.batch_size]
-        batch = make_batch(train_set.traj[idx], train_set.mask[idx], config.obs_len, device)
+        batch = make_batch(
+            train_set.traj[idx], train_set.mask[idx], config.obs_len, device,
+            goals=None if train_goals is None else train_goals[idx],
+            same_group=None if same_group is None else same_group[idx],
+        )
         losses = train_step(generator, discriminator, opt_g, opt_d, batch, config, noise)
         if not all(math.isfinite(v) for v in losses.values()):
             bar.close()
@@ -274,7 +286,7 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
         if iteration % config.eval_every == 0 or iteration == total or over_budget:
             metrics = evaluate_predictor(
                 GeneratorPredictor(config.model, generator, str(device)), val_set, config.val_samples,
-                rng=np.random.default_rng(config.seed),
+                goal_mode=goal_mode, rng=np.random.default_rng(config.seed),
             ).means()
             generator.train()
             score = metrics[config.select_metric.rsplit("_", 1)[0]][config.select_metric.rsplit("_", 1)[1]]
