@@ -67,3 +67,15 @@ def test_bad_shapes():
         predict_proba(np.zeros((4, 8)))
     with pytest.raises(GroupnavError, match="mask must be"):
         predict_proba(np.zeros((4, 8, 2)), mask=np.ones(3, bool))
+
+
+def test_dt_override_equals_model_with_that_step():
+    from dataclasses import replace
+
+    from groupnav.groups import default_model
+
+    pos = scene()
+    pos[1] += t[:, None] * [0.3, 0.0]  # the pair drifts apart: speeds matter
+    model = default_model()
+    np.testing.assert_allclose(predict_proba(pos, dt=0.667), predict_proba(pos, model=replace(model, dt=0.667)))
+    assert not np.allclose(predict_proba(pos, dt=0.667), predict_proba(pos))

@@ -8,7 +8,7 @@ translations do not matter. Velocities come from finite differences of the posit
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -40,18 +40,24 @@ def _valid_samples(positions: np.ndarray, mask: np.ndarray | None) -> np.ndarray
 
 
 def predict_proba(
-    positions: np.ndarray, mask: np.ndarray | None = None, model: PairClassifier | None = None
+    positions: np.ndarray,
+    mask: np.ndarray | None = None,
+    model: PairClassifier | None = None,
+    dt: float | None = None,
 ) -> np.ndarray:
     """P(i and j walk in the same group): (N, N) for (N, T, 2) windows, (W, N, N) for batches.
 
     ``mask`` (N,)/(W, N) marks real agents (padding False) or (…, N, T) real samples; NaN
     positions count as missing. The diagonal and every pair with a missing agent are 0.
+    ``dt`` overrides the model's sample interval (0.4 s) for data whose real step differs,
+    e.g. 10/15 s for Social GAN's biwi_eth windows (docs/groups.md).
     """
     model = model or default_model()
     positions = np.asarray(positions, dtype=float)
     valid = _valid_samples(positions, mask)
+    config = model.feature_config if dt is None else replace(model.feature_config, dt=dt)
     feats, selected, (rows, cols) = windows_pair_features(
-        positions, valid, model.feature_config, max_distance=model.gate_distance
+        positions, valid, config, max_distance=model.gate_distance
     )
     p = np.zeros(selected.shape)
     p[selected] = model.predict_proba(feats.reshape(-1, feats.shape[-1]))
@@ -92,10 +98,11 @@ def detect_groups(
     mask: np.ndarray | None = None,
     threshold: float = DEFAULT_THRESHOLD,
     model: PairClassifier | None = None,
+    dt: float | None = None,
 ) -> np.ndarray:
     """Group labels of observed windows: ``groups_from_proba(predict_proba(...))``."""
     valid = _valid_samples(positions, mask)
-    return groups_from_proba(predict_proba(positions, mask, model), threshold, valid.any(-1))
+    return groups_from_proba(predict_proba(positions, mask, model, dt), threshold, valid.any(-1))
 
 
 def same_group_matrix(labels: np.ndarray) -> np.ndarray:
