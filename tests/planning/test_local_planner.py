@@ -1,0 +1,94 @@
+"""The local planner on its own: static obstacles, a narrow gap, a dead end, a goal behind."""
+
+import math
+
+import numpy as np
+import pytest
+
+from groupnav.planning.local import LocalPlanner, build_library
+from groupnav.sim.robot import Robot
+
+
+def wall(a, b, spacing=0.05):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    n = max(2, int(np.linalg.norm(b - a) / spacing) + 1)
+    return a + np.linspace(0, 1, n)[:, None] * (b - a)
+
+
+def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=None):
+    """Closed loop: world points → robot frame → plan → follow → unicycle. Returns the poses."""
+    planner = LocalPlanner()
+    robot = Robot(*start)
+    poses = [robot.pose.copy()]
+    for k in range(int(seconds / dt)):
+        pts = obstacles if moving is None else np.vstack([obstacles, moving(k * dt)])
+        x, y, yaw = robot.pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        to_robot = np.array([[c, -s], [s, c]])  # world = R @ robot
+        local = (pts - [x, y]) @ to_robot
+        local = local[np.hypot(local[:, 0], local[:, 1]) < 5.0]
+        goal_local = (np.asarray(goal) - [x, y]) @ to_robot
+        plan = planner.plan(local, goal_local)
+        robot.step(planner.follow(plan, goal_local, dt), dt)
+        poses.append(robot.pose.copy())
+        if np.hypot(*(np.asarray(goal) - robot.pose[:2])) < 0.2:
+            break
+    return np.array(poses)
+
+
+def min_gap(poses, points):
+    return float(np.min(np.linalg.norm(poses[:, None, :2] - points[None], axis=-1)))
+
+
+def test_library_shape():
+    lib = build_library()
+    assert lib.num_paths == 343 and len(np.unique(lib.group)) == 7
+    lengths = np.linalg.norm(np.diff(lib.paths, axis=1), axis=-1).sum(axis=1)
+    np.testing.assert_allclose(lengths, 3.0, atol=0.01)
+    np.testing.assert_allclose(np.rad2deg(lib.end_direction.max()), 27 + 0.65 * 27 + 0.65**2 * 27, atol=1e-6)
+    # The straight path (group 3, middle offsets) touches a cell 1 m ahead on its axis at ~0.55 m.
+    cell, _ = lib.cell_index(np.array([[1.0, 0.0]]))
+    straight = np.flatnonzero((np.abs(lib.paths[:, -1, 1]) < 1e-9))[0]
+    assert abs(lib.contact[cell[0], straight] * lib.config.arc_resolution - 0.55) <= 0.06
+
+
+def test_avoids_a_static_obstacle():
+    box = np.vstack([wall((2.5, -0.5), (2.5, 0.5)), wall((3.0, -0.5), (3.0, 0.5)),
+                     wall((2.5, -0.5), (3.0, -0.5)), wall((2.5, 0.5), (3.0, 0.5))])
+    poses = drive(box, goal=(6.0, 0.0))
+    assert np.hypot(*(poses[-1, :2] - [6, 0])) < 0.2
+    assert min_gap(poses, box) > 0.3 + 0.05  # robot radius plus margin
+
+
+def test_passes_a_narrow_gap():
+    # A wall across the way with a 1.2 m gap at y = 1.
+    barrier = np.vstack([wall((3.0, -4.0), (3.0, 0.4)), wall((3.0, 1.6), (3.0, 5.0))])
+    poses = drive(barrier, goal=(6.0, 1.0), seconds=40)
+    assert np.hypot(*(poses[-1, :2] - [6, 1])) < 0.2
+    assert min_gap(poses, barrier) > 0.3
+
+
+def test_stops_in_a_dead_end():
+    pocket = np.vstack([wall((1.5, -1.0), (1.5, 1.0)), wall((-0.5, -1.0), (1.5, -1.0)),
+                        wall((-0.5, 1.0), (1.5, 1.0)), wall((-0.5, -1.0), (-0.5, 1.0))])
+    poses = drive(pocket, goal=(5.0, 0.0), seconds=15)
+    assert min_gap(poses, pocket) > 0.3  # never hits the walls
+    assert np.hypot(*(poses[-1, :2] - poses[-20, :2])) < 0.05  # and ends standing still
+
+
+def test_turns_to_a_goal_behind():
+    poses = drive(np.zeros((0, 2)), goal=(-3.0, 0.5), seconds=20)
+    assert np.hypot(*(poses[-1, :2] - [-3, 0.5])) < 0.2
+
+
+def test_avoids_a_person_crossing():
+    def person(t):
+        centre = np.array([3.0, -2.5 + 0.8 * t])
+        angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        return centre + 0.25 * np.stack([np.cos(angles), np.sin(angles)], 1)
+
+    poses = drive(np.zeros((0, 2)), goal=(7.0, 0.0), moving=person, seconds=30)
+    times = np.arange(len(poses)) * 0.1
+    gaps = [np.min(np.linalg.norm(person(t) - p[:2], axis=1)) for t, p in zip(times, poses)]
+    assert np.hypot(*(poses[-1, :2] - [7, 0])) < 0.2
+    assert min(gaps) > 0.3
