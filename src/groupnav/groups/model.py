@@ -46,9 +46,10 @@ class PairClassifier:
     def __post_init__(self) -> None:
         if self.kernel not in ("rbf", "linear"):
             raise GroupnavError(f"unknown SVM kernel {self.kernel!r}; expected 'rbf' or 'linear'")
-        # The RBF expansion runs in float32 (twice as fast; decision values agree to ~1e-5).
-        self._sv32 = np.ascontiguousarray(self.support_vectors.T, dtype=np.float32)
-        self._sv_sq = (self.support_vectors**2).sum(1).astype(np.float32)
+        # RBF expansion in float32 (twice as fast; decision values agree to ~1e-5), as one
+        # product: [2γz, −γ] · [s; ‖s‖²] − γ‖z‖² = −γ‖z − s‖².
+        sv = self.support_vectors
+        self._sv_aug = np.vstack([sv.T, (sv**2).sum(1)]).astype(np.float32)
         self._dual32 = self.dual_coef.astype(np.float32)
         self._w = self.dual_coef @ self.support_vectors if self.kernel == "linear" else None
 
@@ -61,12 +62,10 @@ class PairClassifier:
         z = (features - self.mean) / self.scale
         if self.kernel == "linear":
             return z @ self._w + self.intercept
-        z = z.astype(np.float32)
-        g = np.float32(self.gamma)
-        # exp(-γ‖z − s‖²) with ‖z − s‖² = ‖z‖² + ‖s‖² − 2 z·s, clipped at 0 against rounding.
-        arg = (2 * g) * (z @ self._sv32) - g * self._sv_sq
-        np.minimum(arg, g * (z * z).sum(-1, keepdims=True), out=arg)
-        arg -= g * (z * z).sum(-1, keepdims=True)
+        g = self.gamma
+        z_aug = np.concatenate([2 * g * z, np.full(z.shape[:-1] + (1,), -g)], axis=-1).astype(np.float32)
+        arg = z_aug @ self._sv_aug
+        arg -= (g * (z * z).sum(-1, keepdims=True)).astype(np.float32)
         np.exp(arg, out=arg)
         return (arg @ self._dual32).astype(float) + self.intercept
 
