@@ -1,0 +1,177 @@
+"""Navigation metrics of one episode, and their aggregation over episodes (design.md §8).
+
+Distances are *gaps*: centre distance minus both radii. An episode is given as
+time-aligned ground truth (``EpisodeTrace``); the pedestrian disturbance needs
+the same seeded episode simulated without the robot (``counterfactual``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+from scipy import stats
+
+DISCOMFORT_GAP = 0.2  # m, CrowdNav's discomfort distance
+INTIMATE_GAP = 0.45  # m, Hall's intimate zone
+PERSONAL_GAP = 1.2  # m, Hall's personal zone
+
+
+@dataclass
+class EpisodeTrace:
+    """Ground truth of one episode, sampled every ``dt`` seconds.
+
+    ``ped_xy`` is NaN where a pedestrian is absent (not yet spawned, or gone).
+    ``ped_group`` holds a group id per pedestrian, −1 for people walking alone.
+    """
+
+    dt: float
+    robot_xy: np.ndarray  # (T, 2)
+    robot_radius: float
+    goal: np.ndarray  # (2,)
+    ped_xy: np.ndarray  # (T, N, 2)
+    ped_radius: np.ndarray  # (N,)
+    ped_group: np.ndarray  # (N,)
+    success_radius: float = 0.3
+    counterfactual_ped_xy: np.ndarray | None = None  # (T', N, 2), the episode without the robot
+
+
+def _events(flags: np.ndarray) -> int:
+    """Number of rising edges (False → True) along axis 0, summed over the other axes."""
+    flags = np.asarray(flags, bool)
+    start = flags[:1]
+    rises = flags[1:] & ~flags[:-1]
+    return int(start.sum() + rises.sum())
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` (T, 2) to segments a–b (T, S, 2)."""
+    ab = b - a
+    ap = p[:, None, :] - a
+    t = np.clip((ap * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
+
+
+def _inside_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Whether points ``p`` (T, 2) lie in any triangle (T, S, 2)·3 (non-degenerate ones)."""
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    q = p[:, None, :]
+    d1, d2, d3 = cross(b - a, q - a), cross(c - b, q - b), cross(a - c, q - c)
+    area = cross(b - a, c - a)
+    same_sign = ((d1 >= 0) & (d2 >= 0) & (d3 >= 0)) | ((d1 <= 0) & (d2 <= 0) & (d3 <= 0))
+    return (same_sign & (np.abs(area) > 1e-12)).any(axis=1)
+
+
+def hull_distance(point: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Distance from ``point`` (T, 2) to the convex hull of ``members`` (T, m, 2), 0 inside.
+
+    Outside the hull the nearest hull point lies on a segment between two members;
+    inside, the point lies in a triangle of three members (Carathéodory), so small
+    groups need no hull construction.
+    """
+    m = members.shape[1]
+    pairs = np.array(list(combinations(range(m), 2)) + [(i, i) for i in range(m)])
+    dist = _segment_distance(point, members[:, pairs[:, 0]], members[:, pairs[:, 1]]).min(axis=1)
+    if m >= 3:
+        tri = np.array(list(combinations(range(m), 3)))
+        inside = _inside_triangles(point, members[:, tri[:, 0]], members[:, tri[:, 1]], members[:, tri[:, 2]])
+        dist = np.where(inside, 0.0, dist)
+    return dist
+
+
+def group_intrusions(trace: EpisodeTrace) -> tuple[int, float]:
+    """Entries of the robot into a group's space (the convex hull of its present members,
+    inflated by their radius) and the fraction of time spent inside any of them."""
+    inside_any = np.zeros(len(trace.robot_xy), bool)
+    entries = 0
+    for gid in np.unique(trace.ped_group[trace.ped_group >= 0]):  # a handful of groups per episode
+        members = np.flatnonzero(trace.ped_group == gid)
+        xy = trace.ped_xy[:, members]
+        present = np.isfinite(xy).all(-1)
+        full = present.all(axis=1)
+        if members.size < 2 or not full.any():
+            continue
+        inflate = float(trace.ped_radius[members].max())
+        dist = np.full(len(xy), np.inf)
+        dist[full] = hull_distance(trace.robot_xy[full], xy[full])
+        inside = dist <= inflate
+        entries += _events(inside)
+        inside_any |= inside
+    return entries, float(inside_any.mean())
+
+
+def disturbance(trace: EpisodeTrace) -> dict:
+    """How far and how much slower or faster pedestrians walked than without the robot.
+
+    Per pedestrian: mean distance to its robot-free counterfactual position, and
+    mean absolute speed difference, over the steps where both exist; averaged over
+    pedestrians. ``None`` without a counterfactual.
+    """
+    cf = trace.counterfactual_ped_xy
+    if cf is None:
+        return {"position_deviation": None, "speed_change": None}
+    steps = min(len(cf), len(trace.ped_xy))
+    real, free = trace.ped_xy[:steps], cf[:steps]
+    both = np.isfinite(real).all(-1) & np.isfinite(free).all(-1)
+    dev = np.where(both, np.linalg.norm(np.nan_to_num(real - free), axis=-1), 0.0)
+    speed_real = np.linalg.norm(np.diff(real, axis=0), axis=-1) / trace.dt
+    speed_free = np.linalg.norm(np.diff(free, axis=0), axis=-1) / trace.dt
+    both_v = both[1:] & both[:-1]
+    dv = np.where(both_v, np.abs(np.nan_to_num(speed_real - speed_free)), 0.0)
+    seen, seen_v = both.sum(0), both_v.sum(0)
+    peds = seen > 0
+    if not peds.any():
+        return {"position_deviation": 0.0, "speed_change": 0.0}
+    return {
+        "position_deviation": float((dev.sum(0)[peds] / seen[peds]).mean()),
+        "speed_change": float((dv.sum(0)[peds] / np.maximum(seen_v[peds], 1)).mean()),
+    }
+
+
+def episode_metrics(trace: EpisodeTrace) -> dict:
+    """All metrics of design.md §8 for one episode."""
+    dt = trace.dt
+    centre = np.linalg.norm(trace.ped_xy - trace.robot_xy[:, None, :], axis=-1)  # NaN when absent
+    gap = centre - trace.robot_radius - trace.ped_radius[None, :]
+    nearest = np.where(np.isfinite(gap), gap, np.inf).min(axis=1, initial=np.inf)  # (T,)
+    to_goal = np.linalg.norm(trace.robot_xy - trace.goal, axis=1)
+    reached = np.flatnonzero(to_goal <= trace.success_radius)
+    end = reached[0] + 1 if len(reached) else len(to_goal)
+    steps = np.diff(trace.robot_xy[:end], axis=0)
+    path_length = float(np.linalg.norm(steps, axis=1).sum())
+    straight = float(np.linalg.norm(trace.goal - trace.robot_xy[0]))
+    jerk = np.diff(trace.robot_xy[:end], n=3, axis=0) / dt**3
+    entries, inside_frac = group_intrusions(trace)
+    dist = disturbance(trace)
+    return {
+        "success": bool(len(reached)),
+        "collisions": _events(np.where(np.isfinite(gap), gap < 0, False)),
+        "min_gap": float(nearest.min()) if np.isfinite(nearest).any() else None,
+        "discomfort_time_frac": float((nearest < DISCOMFORT_GAP).mean()),
+        "intimate_time_frac": float((nearest < INTIMATE_GAP).mean()),
+        "personal_time_frac": float((nearest < PERSONAL_GAP).mean()),
+        "group_intrusions": entries,
+        "group_intrusion_time_frac": inside_frac,
+        "disturbance": dist["position_deviation"],
+        "disturbance_speed": dist["speed_change"],
+        "time_to_goal": float(reached[0] * dt) if len(reached) else None,
+        "path_length": path_length,
+        "path_ratio": path_length / straight if straight > 0 else None,
+        "jerk": float(np.linalg.norm(jerk, axis=1).mean()) if len(jerk) else 0.0,
+    }
+
+
+def mean_ci95(values: list[float | None]) -> dict:
+    """Mean and Student-t 95 % confidence interval; ``None`` entries (undefined) are left out
+    and counted in ``n``."""
+    x = np.array([v for v in values if v is not None], float)
+    if len(x) == 0:
+        return {"mean": None, "ci95": [None, None], "n": 0}
+    mean = float(x.mean())
+    if len(x) < 2 or np.all(x == x[0]):
+        return {"mean": mean, "ci95": [mean, mean], "n": len(x)}
+    half = float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+    return {"mean": mean, "ci95": [mean - half, mean + half], "n": len(x)}

@@ -1,0 +1,88 @@
+import numpy as np
+import pytest
+
+from groupnav.eval.navigation import EpisodeTrace, episode_metrics, hull_distance, mean_ci95
+
+
+def straight_robot(steps=101, speed=0.1):
+    x = np.arange(steps) * speed
+    return np.stack([x, np.zeros_like(x)], 1)  # 0 → 10 m along x in 10 s at dt 0.1
+
+
+def trace(ped_xy, groups=None, counterfactual=None, goal=(10.0, 0.0)):
+    n = ped_xy.shape[1]
+    return EpisodeTrace(
+        dt=0.1, robot_xy=straight_robot(), robot_radius=0.3, goal=np.array(goal),
+        ped_xy=ped_xy, ped_radius=np.full(n, 0.25),
+        ped_group=np.full(n, -1) if groups is None else np.asarray(groups),
+        counterfactual_ped_xy=counterfactual,
+    )
+
+
+def test_known_collisions_gaps_and_zones():
+    t = 101
+    # Ped 0 stands on the robot's line at x = 5.03: contact while |x − 5.03| < 0.55 → one event.
+    # Ped 1 stands 1.1 m to the side at x = 8: gap 0.55 at closest, never a collision.
+    peds = np.zeros((t, 2, 2))
+    peds[:, 0] = [5.03, 0.0]
+    peds[:, 1] = [8.0, 1.1]
+    m = episode_metrics(trace(peds))
+    assert m["collisions"] == 1
+    assert m["min_gap"] == pytest.approx(-0.52)
+    assert m["success"] and m["time_to_goal"] == pytest.approx(9.7)  # within 0.3 m of the goal
+    assert m["path_length"] == pytest.approx(9.7) and m["path_ratio"] == pytest.approx(0.97)
+    assert m["jerk"] == pytest.approx(0.0, abs=1e-6)
+    # Intimate zone (gap < 0.45): ped 0 for |x − 5.03| < 1.0, x = 4.1 … 6.0 → 20 samples of 101.
+    assert m["intimate_time_frac"] == pytest.approx(20 / 101)
+    # Personal zone (gap < 1.2): ped 0 for |x − 5.03| < 1.75 (x = 3.3 … 6.7, 35 samples),
+    # ped 1 for |x − 8| < 1.361 (x = 6.7 … 9.3, 27 samples), one shared: 61.
+    assert m["personal_time_frac"] == pytest.approx(61 / 101)
+
+
+def test_two_separate_contacts_are_two_events():
+    peds = np.full((101, 1, 2), np.nan)
+    peds[:, 0] = [3.0, 0.0]
+    peds[50:60, 0] = [100.0, 100.0]  # steps away, comes back in the robot's way later
+    peds[60:, 0] = [7.0, 0.0]
+    assert episode_metrics(trace(peds))["collisions"] == 2
+
+
+def test_known_group_intrusion():
+    # A standing triangle group around (5, 0); the robot drives right through it.
+    members = np.array([[4.5, -0.8], [4.5, 0.8], [5.6, 0.0]])
+    peds = np.broadcast_to(members, (101, 3, 2)).copy()
+    m = episode_metrics(trace(peds, groups=[0, 0, 0]))
+    assert m["group_intrusions"] == 1
+    # Inside the inflated hull for x ∈ [4.5 − 0.25, 5.6 + 0.25]: 16 samples (x = 4.3 … 5.8).
+    assert m["group_intrusion_time_frac"] == pytest.approx(16 / 101)
+    # Same people walking alone: no group space.
+    assert episode_metrics(trace(peds))["group_intrusions"] == 0
+
+
+def test_hull_distance():
+    tri = np.array([[[0, 0], [2, 0], [0, 2]]], float)
+    assert hull_distance(np.array([[0.5, 0.5]]), tri)[0] == 0.0
+    assert hull_distance(np.array([[2.0, 2.0]]), tri)[0] == pytest.approx(np.sqrt(2))
+    pair = np.array([[[0, 0], [2, 0]]], float)
+    assert hull_distance(np.array([[1.0, 1.0]]), pair)[0] == pytest.approx(1.0)
+
+
+def test_known_counterfactual_deviation():
+    t = 101
+    free = np.zeros((t, 1, 2))
+    free[:, 0, 0] = 20 - 0.1 * np.arange(t)
+    free[:, 0, 1] = 3.0
+    real = free.copy()
+    real[:, 0, 1] += 0.5  # walked 0.5 m further out than without the robot
+    m = episode_metrics(trace(real, counterfactual=free))
+    assert m["disturbance"] == pytest.approx(0.5)
+    assert m["disturbance_speed"] == pytest.approx(0.0, abs=1e-9)
+    assert episode_metrics(trace(real))["disturbance"] is None
+
+
+def test_failure_and_aggregation():
+    m = episode_metrics(trace(np.zeros((101, 0, 2)), goal=(20.0, 0.0)))
+    assert not m["success"] and m["time_to_goal"] is None and m["min_gap"] is None
+    agg = mean_ci95([1.0, 2.0, 3.0, None])
+    assert agg["mean"] == 2.0 and agg["n"] == 3
+    assert agg["ci95"][0] == pytest.approx(2 - 4.302653 * 1 / np.sqrt(3), rel=1e-5)
