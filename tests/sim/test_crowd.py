@@ -1,5 +1,7 @@
 """Physical sanity of the social-force crowd: no overlaps, cohesive groups, desired speed, determinism."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -103,5 +105,5 @@ def test_respawn_keeps_density_and_leave_empties():
     w = World(base)
     counts = [len(gt.ids) for gt in _run(w)]
     assert min(counts) == 1 and w.ground_truth().ids[0] > 0  # respawned with a new identity
-    w = World(Scenario(**{**base.__dict__, "on_goal": "leave"}))
+    w = World(replace(base, on_goal="leave"))
     assert [len(gt.ids) for gt in _run(w)][-1] == 0

@@ -48,7 +48,7 @@ class TrackerConfig:
     gate_chi2: float = 9.21  # Mahalanobis gate (99 % for 2 dof)
     gate_max: float = 1.0  # m, Euclidean cap on an association ...
     gate_growth: float = 0.5  # m/s: ... widened by this per second since the track's last hit
-    birth_hits: int = 3  # M: hits that confirm a candidate
+    birth_hits: int = 2  # M: hits that confirm a candidate
     death_misses: int = 4  # N: consecutive misses (while visible) that delete a confirmed track
     max_occluded: float = 4.0  # s: an occluded confirmed track coasts at most this long
     report_coast: float = 1.0  # s: tracks unseen for longer stay alive but are not reported
