@@ -6,10 +6,10 @@ window. Inputs are positions (..., T, 2) sampled ``dt`` apart with a validity ma
 tracks and Social GAN windows are treated alike.
 
 Heading of a slow walker is noise (a standing person's velocity points anywhere), and
-SPENCER's θ = 0 for slow tracks makes the feature depend on the world frame. Here every
-heading term is weighted by ``ω = s² / (s² + s0²)`` of the slower walker's speed ``s``
-(s0 = ``FeatureConfig.heading_speed``): it fades to 0 for standing pairs, whose
-similarity is carried by the velocity-difference and speed features instead.
+SPENCER's θ = 0 for slow tracks makes the feature depend on the world frame. Here the
+heading difference is ``ω · (1 − cos Δθ)`` with ``ω = s² / (s² + s0²)`` of the slower
+walker's speed ``s`` (s0 = ``FeatureConfig.heading_speed``): it fades to 0 for standing
+pairs, whose similarity is carried by the velocity-difference and speed features instead.
 Absolute speeds are deliberately not features: they describe the scene (students03
 walks at half ETH's pace) more than the pair, and made leave-one-out results worse.
 """
@@ -36,7 +36,6 @@ FEATURE_NAMES = (
     "common_share",  # share of window samples where both are observed
 )
 N_FEATURES = len(FEATURE_NAMES)
-INSTANT = slice(0, 3)
 
 
 @dataclass(frozen=True)

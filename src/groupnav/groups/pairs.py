@@ -32,9 +32,6 @@ class PairFrames:
     features: np.ndarray
     spencer: np.ndarray
 
-    def subset(self, keep: np.ndarray) -> "PairFrames":
-        return PairFrames(*(getattr(self, f)[keep] for f in self.__dataclass_fields__))
-
 
 def co_present_pairs(present: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, i, j) of every pair i < j present at the same sample of a (P, T) mask."""
@@ -51,6 +48,7 @@ def co_present_pairs(present: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
 def sequence_pair_frames(
     seq: LabelledSequence, window: int = WINDOW, config: FeatureConfig = FeatureConfig()
 ) -> PairFrames:
+    """All pair-frames of a sequence; features see positions only, as the API does."""
     present = seq.present
     t, i, j = co_present_pairs(present)
     offsets = np.arange(-(window - 1), 1)
