@@ -60,9 +60,6 @@ class TrackerConfig:
     log_len: int = 40
 
 
-_H_ROWS = np.array([0, 1])
-
-
 class Tracker:
     """Feeds on :class:`Detection` lists, one per scan, and returns confirmed :class:`Track` s."""
 
@@ -201,12 +198,16 @@ class Tracker:
     def _kalman_update(self, ti: np.ndarray, zi: np.ndarray) -> None:
         p = self.p[ti]
         s = p[:, :2, :2] + self._r
-        k = p[:, :, :2] @ np.linalg.inv(s)
+        det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
+        s_inv = np.stack([s[:, 1, 1], -s[:, 0, 1], -s[:, 1, 0], s[:, 0, 0]], axis=1).reshape(-1, 2, 2) / det[:, None, None]
+        k = p[:, :, :2] @ s_inv
         innov = zi - self.x[ti, :2]
         self.x[ti] += (k @ innov[..., None])[..., 0]
-        self.p[ti] = p - k @ p[:, _H_ROWS, :]
+        self.p[ti] = p - k @ p[:, :2, :]
 
     def _keep(self, keep: np.ndarray) -> None:
+        if keep.all():
+            return
         for name in ("x", "p", "ids", "hits", "misses", "last_hit", "confirmed", "born", "first", "log_p"):
             setattr(self, name, getattr(self, name)[keep])
 
@@ -244,10 +245,11 @@ class Tracker:
         tau = self.stamp - c.history_step * np.arange(c.history_len - 1, -1, -1)
         j = np.clip(np.searchsorted(self.log_t, tau, side="right") - 1, 0, c.log_len - 2)
         t0, t1 = self.log_t[j], self.log_t[j + 1]
-        with np.errstate(invalid="ignore"):
-            w = np.nan_to_num(np.clip((tau - t0) / np.where(t1 > t0, t1 - t0, np.inf), 0.0, 1.0))
+        w = np.zeros(len(tau))
+        ok = np.isfinite(t0) & (t1 > t0)
+        w[ok] = np.minimum(np.maximum((tau[ok] - t0[ok]) / (t1[ok] - t0[ok]), 0.0), 1.0)
         log = self.log_p[rows]
-        hist = log[:, j] * (1 - w)[None, :, None] + log[:, j + 1] * w[None, :, None]
+        hist = log[:, j] + (log[:, j + 1] - log[:, j]) * w[None, :, None]
         age = tau[None, :] - self.born[rows, None]
         before = age < -1e-9
         back = self.first[rows, None, :] + self.x[rows, None, 2:] * age[..., None]

@@ -84,6 +84,8 @@ class Crowd:
         self.seg_a = segments[:, 0].copy()
         self.seg_ab = segments[:, 1] - segments[:, 0]
         self.ids = np.arange(len(self.pos))
+        self._gaps = np.full((len(self.pos), len(self.pos)), -np.inf)  # pair gaps at the last force evaluation
+        self._wall_gaps = np.full(len(self.pos), -np.inf)
         self._refresh_groups()
 
     def __len__(self) -> int:
@@ -158,13 +160,16 @@ class Crowd:
         turn = np.exp(base - p.ped_n**2 * bt2)
         turn = np.where(theta > 0, turn, -turn)
         # contact spring on the gap, folded into the same sums
-        push = p.contact_stiffness * np.maximum(p.contact_margin - (dist - rad[:, None] - src_r[None, :]), 0.0)
+        gap = dist - rad[:, None] - src_r[None, :]
+        self._gaps = gap[:, :n]  # kept so that the projection can skip pairs that cannot touch
+        push = p.contact_stiffness * np.maximum(p.contact_margin - gap, 0.0)
         acc[:, 0] -= (p.ped_factor * (turn * ty + slow * tx) + push * ex).sum(1)
         acc[:, 1] += (p.ped_factor * (turn * tx - slow * ty) - push * ey).sum(1)
 
         # walls and obstacles
         if len(self.seg_a):
             normal, wgap = self._wall_geometry(pos)
+            self._wall_gaps = wgap.min(axis=1)
             mag = p.wall_factor * np.exp(-np.maximum(wgap, 0.0) / p.wall_sigma)
             mag += p.contact_stiffness * np.maximum(p.contact_margin - wgap, 0.0)
             acc += (mag[..., None] * normal).sum(axis=1)
@@ -194,11 +199,19 @@ class Crowd:
 
     # ------------------------------------------------------------------ integration
 
-    def _project(self) -> None:
-        """Separates overlapping walkers and pushes walkers out of walls (Jacobi, a few sweeps)."""
+    def _project(self, moved_by: np.ndarray) -> None:
+        """Separates overlapping walkers and pushes walkers out of walls (Jacobi, a few sweeps).
+
+        ``moved_by`` is each walker's displacement since the gaps were last
+        measured; when no gap can have closed by that much, nothing is checked.
+        """
         p = self.params
         n = len(self.pos)
         if n == 0:
+            return
+        pair_safe = n < 2 or (self._gaps - moved_by[:, None] - moved_by[None, :]).min() > 0
+        wall_safe = len(self.seg_a) == 0 or (self._wall_gaps - moved_by).min() > 0
+        if pair_safe and wall_safe:
             return
         idx = np.arange(n)
         slack = 1e-4
@@ -235,6 +248,6 @@ class Crowd:
             speed = np.linalg.norm(vel, axis=1)
             vel *= np.minimum(1.0, vmax / np.maximum(speed, 1e-9))[:, None]
             self.pos = start + vel * h
-            self._project()
+            self._project(np.sqrt((vel * vel).sum(1)) * h)
             self.vel = (self.pos - start) / h
-            self.walked += np.linalg.norm(self.pos - start, axis=1)
+            self.walked += np.sqrt((self.vel * self.vel).sum(1)) * h
