@@ -79,3 +79,13 @@ def test_dt_override_equals_model_with_that_step():
     model = default_model()
     np.testing.assert_allclose(predict_proba(pos, dt=0.667), predict_proba(pos, model=replace(model, dt=0.667)))
     assert not np.allclose(predict_proba(pos, dt=0.667), predict_proba(pos))
+
+
+def test_empty_single_and_missing_agents():
+    assert predict_proba(np.zeros((0, T, 2))).shape == (0, 0)
+    assert detect_groups(np.zeros((0, T, 2))).shape == (0,)
+    np.testing.assert_array_equal(detect_groups(np.zeros((1, T, 2))), [0])
+    pos = scene()
+    pos[2] = np.nan  # an agent with no observation is treated as padding
+    assert np.all(predict_proba(pos)[2] == 0)
+    assert detect_groups(pos)[2] == -1

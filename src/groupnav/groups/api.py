@@ -77,7 +77,7 @@ def groups_from_proba(
     agents get -1. Labels are numbered 0, 1, ... per window in order of first member.
     """
     proba = np.asarray(proba, dtype=float)
-    batch = proba.reshape((-1,) + proba.shape[-2:])
+    batch = proba.reshape((int(np.prod(proba.shape[:-2])),) + proba.shape[-2:])
     w, n, _ = batch.shape
     agents = np.ones((w, n), bool) if mask is None else np.asarray(mask, bool).reshape(w, n)
     k, i, j = np.nonzero(batch >= threshold)
