@@ -25,7 +25,8 @@ def test_svm_temporal_eval_and_train(synthetic_groups_dir: Path, tmp_path: Path,
     result = json.loads(capsys.readouterr().out)
     assert result["model"] == "svm" and "training" in result
     out = tmp_path / "m.npz"
-    assert main(["groups", "train", "--out", str(out), *args]) == 0
+    assert main(["groups", "train", "--out", str(out), "--json", *args]) == 0
+    assert json.loads(capsys.readouterr().out)["support_vectors"] > 0
     assert out.is_file()
 
 

@@ -55,6 +55,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
         meta={"trained_on": list(sequences)},
     )
     path = model.save(args.out)
+    if args.json:
+        print_json(dict(model.meta, path=str(path), support_vectors=len(model.support_vectors), gamma=model.gamma))
+        return 0
     print(f"saved {path}: {len(model.support_vectors)} support vectors, C {model.meta['C']}, "
           f"gamma {model.gamma}, positive share {model.meta['positive_share']}, CV F1 {model.meta['cv_min_f1']:.3f}")
     return 0
@@ -101,6 +104,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("train", help="train the SVM on all five sequences and save it")
     p.add_argument("--out", type=Path, default=DEFAULT_MODEL_PATH, help="model file (default: the shipped model)")
+    p.add_argument("--json", action="store_true", help="print the chosen hyperparameters as JSON")
     _common(p)
     _training(p)
     p.set_defaults(func=_cmd_train)
