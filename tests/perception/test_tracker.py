@@ -78,3 +78,22 @@ def test_occluded_track_coasts_instead_of_dying():
     tracks = tr.update(_dets([walker(3.5)]), 3.5, scan(3.5, False))
     assert [t.id for t in tracks] == [tid]
     assert tracks[0].position == pytest.approx(walker(3.5), abs=0.15)
+
+
+def test_unseen_track_moves_with_its_seen_companion():
+    """A lost group member follows its visible companion's turn instead of flying straight on."""
+    visible = lambda t: np.array([t, 1.0]) if t < 2 else np.array([2.0 + 0.5 * (t - 2), 1.0 + 0.8 * (t - 2)])
+    other = lambda t: np.array([t, 0.3])
+
+    def run(radius):
+        tr = Tracker(TrackerConfig(companion_radius=radius, death_misses=30))
+        for k in range(20):
+            tr.update(_dets([visible(k * 0.1), other(k * 0.1)]), k * 0.1)
+        lost = [t.id for t in tr.tracks() if t.position[1] < 0.6][0]
+        for k in range(20, 29):  # the companion veers left; the other one is no longer detected
+            tracks = tr.update(_dets([visible(k * 0.1)]), k * 0.1)
+        return {t.id: t for t in tracks}[lost]
+
+    with_companion, alone = run(1.5), run(None)
+    assert with_companion.velocity[1] > 0.4
+    assert abs(alone.velocity[1]) < 0.05  # without the companion rule it keeps going straight

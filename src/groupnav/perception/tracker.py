@@ -15,8 +15,10 @@ miss does not count while the scan shows something nearer across the track's
 bearing (occlusion), up to ``max_occluded`` seconds without a hit, which
 bridges people hidden behind others without an identity change. Tracks unseen
 for more than ``report_coast`` seconds are kept for re-association but not
-reported. Of two confirmed tracks that meet, the one seen less recently is
-dropped as a duplicate.
+reported. An unseen confirmed track takes the mean velocity of the seen
+tracks walking with it (within ``companion_radius``, heading within 45°):
+hidden group members move with their group. Of two confirmed tracks that
+meet, the one seen less recently is dropped as a duplicate.
 
 Every scan, each track's estimate (updated, or predicted when missed) is
 logged; :class:`~groupnav.perception.types.Track` histories are read from that
@@ -54,6 +56,7 @@ class TrackerConfig:
     report_coast: float = 1.0  # s: tracks unseen for longer stay alive but are not reported
     occlusion_margin: float = 0.3  # m: a return this much nearer than the track means "hidden" ...
     occlusion_radius: float = 0.35  # m: ... when it falls within this radius of the track's bearing
+    companion_radius: float | None = 1.5  # m: unseen tracks move with seen ones this close (None: off)
     merge_distance: float = 0.3  # m: of two confirmed tracks this close, the younger is a duplicate
     history_len: int = 8
     history_step: float = 0.4  # s
@@ -95,6 +98,33 @@ class Tracker:
         new[:, 2:, :2] = np.swapaxes(new[:, :2, 2:], 1, 2)
         new[:, 2:, 2:] = vv + q * (dt * dt)
         self.p = new
+
+    def _follow_companions(self) -> None:
+        """An unseen track takes the mean velocity of the seen tracks walking with it.
+
+        People hidden in a group mostly keep moving with the group (Moussaïd
+        2010), so the visible companions — within ``companion_radius`` and
+        heading within 45° — predict the hidden one better than its own last
+        velocity does.
+        """
+        c = self.config
+        if c.companion_radius is None or len(self.x) < 2 or self.stamp is None:
+            return
+        seen = self.confirmed & (self.last_hit >= self.stamp - 1e-9)
+        unseen = self.confirmed & ~seen
+        if not unseen.any() or not seen.any():
+            return
+        u, v = self.x[unseen], self.x[seen]
+        d2 = ((u[:, None, :2] - v[None, :, :2]) ** 2).sum(-1)
+        su = np.sqrt((u[:, 2:] ** 2).sum(1))
+        sv = np.sqrt((v[:, 2:] ** 2).sum(1))
+        cos = (u[:, None, 2:] * v[None, :, 2:]).sum(-1) / np.maximum(su[:, None] * sv[None, :], 1e-9)
+        near = (d2 < c.companion_radius**2) & (cos > np.cos(np.pi / 4)) & (sv[None, :] > 0.3)
+        has = near.any(axis=1)
+        if has.any():
+            mean_v = (near[:, :, None] * v[None, :, 2:]).sum(1) / np.maximum(near.sum(1), 1)[:, None]
+            rows = np.flatnonzero(unseen)[has]
+            self.x[rows, 2:] = mean_v[has]
 
     def _costs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Negative log-likelihood ``(T, D)`` of each detection for each track, and the gate mask."""
@@ -151,6 +181,7 @@ class Tracker:
         c = self.config
         z = np.array([d.position for d in detections], float).reshape(-1, 2)
         dt = 0.0 if self.stamp is None else stamp - self.stamp
+        self._follow_companions()
         self._predict(dt)
         self.stamp = stamp
         hidden = self.occluded(scan) if scan is not None else np.zeros(len(self.x), bool)
