@@ -23,14 +23,20 @@ from groupnav.predict.training import TrainConfig, train_step
 AGENTS = (5, 10, 30)
 
 
-def _median_s(fn, repeats: int) -> float:
+def _median_s(fn, repeats: int) -> tuple[float, float]:
+    """Median wall time and median CPU time of this thread, in seconds.
+
+    On a loaded machine wall time includes waiting for a core; the thread's CPU
+    time does not, so both are reported.
+    """
     fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.thread_time() - c0)
+    return float(np.median(wall)), float(np.median(cpu))
 
 
 def _scene(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -69,11 +75,11 @@ def run() -> dict:
             for n in AGENTS:
                 obs, mask = _scene(1 + n, rng)
                 for k in (1, 20):
-                    entry[f"1+{n}_agents_k{k}"] = 1e3 * _median_s(
-                        lambda: predictor.predict(obs, mask, 8, k, rng=np.random.default_rng(0)), 200)
+                    wall, cpu = _median_s(lambda: predictor.predict(obs, mask, 8, k, rng=np.random.default_rng(0)), 200)
+                    entry[f"1+{n}_agents_k{k}"] = {"wall_ms": 1e3 * wall, "cpu_ms": 1e3 * cpu}
         obs, mask = _scene(31, rng)
-        results["inference_median_ms_1_thread"]["cv_reference_1+30_agents"] = 1e3 * _median_s(
-            lambda: cv.predict(obs, mask, 8, 1), 200)
+        wall, cpu = _median_s(lambda: cv.predict(obs, mask, 8, 1), 200)
+        results["inference_median_ms_1_thread"]["cv_reference_1+30_agents"] = {"wall_ms": 1e3 * wall, "cpu_ms": 1e3 * cpu}
     finally:
         torch.set_num_threads(threads)
     results["torch_threads_for_training"] = threads

@@ -86,11 +86,16 @@ class PoolNet(nn.Module):
         self.hidden = nn.Linear(embedding_dim + h_dim, hidden_dim)
         self.out = nn.Linear(hidden_dim, out_dim)
 
-    def pair_features(self, h: torch.Tensor, pos: torch.Tensor, pair_i: torch.Tensor, pair_j: torch.Tensor) -> torch.Tensor:
+    def _per_agent(self, h: torch.Tensor, pos: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The first layer's per-agent parts: pre-activation of (i, j) = per_j[j] − pos_proj[i]."""
         w_pos = self.hidden.weight[:, : self.embedding_dim]
         w_h = self.hidden.weight[:, self.embedding_dim :]
         pos_proj = pos @ (w_pos @ self.embed.weight).T  # (P, hidden)
         per_j = pos_proj + h @ w_h.T + (w_pos @ self.embed.bias + self.hidden.bias)
+        return pos_proj, per_j
+
+    def pair_features(self, h: torch.Tensor, pos: torch.Tensor, pair_i: torch.Tensor, pair_j: torch.Tensor) -> torch.Tensor:
+        pos_proj, per_j = self._per_agent(h, pos)
         pre = per_j[pair_j] - pos_proj[pair_i]
         return torch.relu(self.out(torch.relu(pre)))
 
@@ -104,12 +109,24 @@ class PoolNet(nn.Module):
     ) -> torch.Tensor:
         """(P, out_dim) pooled features; ``pair_weight`` (Q,) scales each pair's
         features before the max (group pooling)."""
+        p = h.shape[0]
+        if pair_i.numel() == p * p:
+            return self._pool_one_scene(h, pos, pair_weight)
         feats = self.pair_features(h, pos, pair_i, pair_j)
         if pair_weight is not None:
             feats = feats * pair_weight[:, None]
         index = pair_i[:, None].expand(-1, feats.shape[1])
         pooled = torch.zeros(h.shape[0], feats.shape[1], dtype=feats.dtype, device=feats.device)
         return pooled.scatter_reduce(0, index, feats, reduce="amax", include_self=False)
+
+    def _pool_one_scene(self, h: torch.Tensor, pos: torch.Tensor, pair_weight: torch.Tensor | None) -> torch.Tensor:
+        """All P² pairs of one scene (the on-line case): dense broadcasting instead of
+        gathers, about 3× faster; pairs are in ``scene_pairs`` order (i major)."""
+        pos_proj, per_j = self._per_agent(h, pos)
+        feats = torch.relu(self.out(torch.relu(per_j[None, :, :] - pos_proj[:, None, :])))  # (i, j, out)
+        if pair_weight is not None:
+            feats = feats * pair_weight.view(h.shape[0], h.shape[0], 1)
+        return feats.max(dim=1).values
 
 
 class SGANGenerator(nn.Module):
