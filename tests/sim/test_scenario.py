@@ -130,3 +130,21 @@ def test_python_api_parse():
 
     s = parse_scenario(tomllib.loads(MINIMAL), "inline")
     assert s.groups[0].size == 3 and s.robot.max_speed == 1.0 and s.dt == 0.1
+
+
+def test_goal_at_the_start_warns(tmp_path):
+    text = MINIMAL.replace("heading_deg = 90", "heading_deg = 90\nstart_region = [5.0, 5.0, 5.0, 5.0]").replace(
+        "start = [5.0, 3.0]\n", "")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        place(load_scenario(_write(tmp_path, text)))
+    assert any("starts 0.60 m from its goal" in str(w.message) for w in caught)
+
+
+def test_random_headings_leave_room_to_walk():
+    for seed in range(20):
+        s = random_scenario(8, 2, seed=seed)
+        p = place(s)
+        for k in range(8):
+            m = p.spec_index == k
+            assert np.linalg.norm(p.goals[m].mean(0) - p.positions[m].mean(0)) >= 10 / 3 - 1e-9

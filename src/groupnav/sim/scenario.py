@@ -251,12 +251,17 @@ def _free_components(scenario: Scenario, segs: np.ndarray, clearance: float, cel
 
 
 def _warn_unreachable(scenario: Scenario, placement: Placement, segs: np.ndarray) -> None:
-    """Warns for each group and for the robot whose goal is not connected to its start."""
+    """Warns for each group and for the robot whose goal is not connected to its start, and for
+    groups that start at their goal (they would respawn on the spot)."""
     label_of = _free_components(scenario, segs, clearance=0.2)
     specs = scenario.specs()
     s_lab, g_lab = label_of(placement.positions), label_of(placement.goals)
     for k in np.unique(placement.spec_index):
         m = placement.spec_index == k
+        walk = np.linalg.norm(placement.goals[m].mean(axis=0) - placement.positions[m].mean(axis=0))
+        if walk < 2 * scenario.goal_tolerance:
+            warnings.warn(f"scenario '{scenario.name}': {specs[k][0]} starts {walk:.2f} m from its goal",
+                          ScenarioWarning, stacklevel=3)
         if ((s_lab[m] != g_lab[m]) | (g_lab[m] == 0)).any():
             warnings.warn(
                 f"scenario '{scenario.name}': {specs[k][0]} cannot reach its goal through the free space",
@@ -499,8 +504,12 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
             raise GroupnavError(f"cannot place {n_groups} groups of {group_size} without overlap in {w} m x {h} m")
         centres.append(c)
         extents.append(half)
-        specs.append(GroupSpec(size=group_size, start=(float(c[0]), float(c[1])),
-                               heading_deg=float(rng.uniform(0, 360))))
+        for _attempt in range(100):  # a heading with room to walk (at least 4 m, or a third of the area)
+            heading = float(rng.uniform(0, 360))
+            u = np.array([math.cos(math.radians(heading)), math.sin(math.radians(heading))])
+            if np.linalg.norm(_heading_goal(area, c, u, 0.4) - c) >= min(4.0, min(area) / 3):
+                break
+        specs.append(GroupSpec(size=group_size, start=(float(c[0]), float(c[1])), heading_deg=heading))
     groups = tuple(s for s in specs if s.size > 1)
     individuals = tuple(s for s in specs if s.size == 1)
     return Scenario(name=f"random-{n_groups}x{group_size}", area=area, robot=robot, groups=groups,
