@@ -20,7 +20,7 @@ COMMAND_MODULES = (
     "groupnav.predict.cli",
     "groupnav.groups.cli",
     "groupnav.sim.cli",
-    "groupnav.nav_cli",
+    "groupnav.nav.cli",
     "groupnav.demo",
     "groupnav.bench.cli",
 )

@@ -83,20 +83,25 @@ def hull_distance(point: np.ndarray, members: np.ndarray) -> np.ndarray:
 
 
 def group_intrusions(trace: EpisodeTrace) -> tuple[int, float]:
-    """Entries of the robot into a group's space (the convex hull of its present members,
-    inflated by their radius) and the fraction of time spent inside any of them."""
+    """Entries of the robot into a group's space (the convex hull of the members present,
+    at least two, inflated by their radius) and the fraction of time inside any of them."""
     inside_any = np.zeros(len(trace.robot_xy), bool)
     entries = 0
     for gid in np.unique(trace.ped_group[trace.ped_group >= 0]):  # a handful of groups per episode
         members = np.flatnonzero(trace.ped_group == gid)
+        if members.size < 2:
+            continue
         xy = trace.ped_xy[:, members]
         present = np.isfinite(xy).all(-1)
-        full = present.all(axis=1)
-        if members.size < 2 or not full.any():
+        steps = present.sum(axis=1) >= 2
+        if not steps.any():
             continue
+        # Absent members take the place of a present one: duplicates leave the hull unchanged.
+        first = np.argmax(present, axis=1)
+        filled = np.where(present[..., None], xy, xy[np.arange(len(xy)), first][:, None, :])
         inflate = float(trace.ped_radius[members].max())
         dist = np.full(len(xy), np.inf)
-        dist[full] = hull_distance(trace.robot_xy[full], xy[full])
+        dist[steps] = hull_distance(trace.robot_xy[steps], filled[steps])
         inside = dist <= inflate
         entries += _events(inside)
         inside_any |= inside

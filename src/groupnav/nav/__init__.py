@@ -1,0 +1,1 @@
+"""The navigation system: the loop that wires sensing, tracking, groups and planning."""

@@ -1,0 +1,78 @@
+"""Experiment runner: independently seeded episodes of one planner, in parallel, summarised
+with means and 95 % confidence intervals."""
+
+from __future__ import annotations
+
+import json
+import traceback
+from dataclasses import replace
+from pathlib import Path
+
+from joblib import Parallel, delayed
+from tqdm import tqdm
+
+from groupnav.eval.navigation import mean_ci95
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.sim.scenario import Scenario
+
+# summary key → (per-episode key, transform)
+SUMMARY_KEYS = {
+    "success_rate": "success",
+    "collisions_per_episode": "collisions",
+    "min_gap": "min_gap",
+    "discomfort_time_frac": "discomfort_time_frac",
+    "intimate_time_frac": "intimate_time_frac",
+    "personal_time_frac": "personal_time_frac",
+    "group_intrusions_per_episode": "group_intrusions",
+    "group_intrusion_time_frac": "group_intrusion_time_frac",
+    "disturbance": "disturbance",
+    "time_to_goal": "time_to_goal",
+    "path_length": "path_length",
+    "path_ratio": "path_ratio",
+    "jerk": "jerk",
+}
+
+
+def _episode(scenario: Scenario, seed: int, config: NavConfig) -> dict:
+    """One episode as a JSON-able record; a failure is recorded, not raised."""
+    try:
+        result = run_episode(scenario, seed, config)
+        return {"seed": seed, "status": "ok", "metrics": result.metrics, "timing_ms": result.timing}
+    except Exception as exc:  # keep the sweep going; the record says what broke
+        return {"seed": seed, "status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(limit=5)}
+
+
+def summarise(records: list[dict]) -> dict:
+    ok = [r["metrics"] for r in records if r["status"] == "ok"]
+    metrics = {}
+    for key, source in SUMMARY_KEYS.items():
+        values = [None if m[source] is None else float(m[source]) for m in ok]
+        metrics[key] = {k: v for k, v in mean_ci95(values).items() if k != "n"}
+    return metrics
+
+
+def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 0, workers: int = 1,
+                   out: str | Path | None = None, progress: bool = True, config: NavConfig | None = None) -> dict:
+    config = replace(config or NavConfig(), planner=planner)
+    seeds = [seed + k for k in range(episodes)]
+    jobs = (delayed(_episode)(scenario, s, config) for s in seeds)
+    if workers == 1:
+        records = [_episode(scenario, s, config) for s in tqdm(seeds, desc=f"{planner} {scenario.name}", disable=not progress)]
+    else:
+        records = list(Parallel(n_jobs=workers)(jobs))
+    summary = {
+        "scenario": scenario.name,
+        "planner": planner,
+        "episodes": episodes,
+        "failed_episodes": sum(r["status"] != "ok" for r in records),
+        "metrics": summarise(records),
+    }
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        with (out / f"{scenario.name}_{planner}_episodes.jsonl").open("w") as f:
+            for r in records:
+                f.write(json.dumps(r) + "\n")
+        (out / f"{scenario.name}_{planner}_summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

@@ -1,0 +1,113 @@
+"""The social planner: a trajectory predictor plans the robot's path as one agent of the crowd.
+
+At 2.5 Hz it builds the predictor input from the tracks (8 samples 0.4 s apart;
+the robot as agent 0, its goal the navigation goal), predicts, and turns the
+robot's predicted path into a waypoint a few metres ahead for the local
+planner. With nobody tracked within ``interaction_radius`` the waypoint is the
+goal itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from groupnav.perception.types import Track
+from groupnav.predict.base import Predictor, constant_velocity_goal
+
+HISTORY = 8  # samples
+STEP = 0.4  # s between samples
+
+
+@dataclass(frozen=True)
+class SocialPlannerConfig:
+    """Defaults after the paper's robot (design.md §5)."""
+
+    waypoint_distance: float = 2.5  # m along the predicted robot path (2–3 m suits the local planner)
+    interaction_radius: float = 20.0  # m; nobody nearer → head for the goal
+    goal_lookahead_speed: float = 1.0  # m/s: the robot's goal for the predictor lies this × horizon ahead
+    num_samples: int = 10  # predicted robot paths averaged into the plan
+    period: float = STEP  # s, 2.5 Hz
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """Where the local planner should head (map frame) and why."""
+
+    position: np.ndarray
+    source: str  # "predictor" or "goal"
+    predicted_path: np.ndarray | None = None  # (pred_len, 2) the robot's predicted path, map frame
+
+
+class RobotHistory:
+    """The robot's own positions sampled every 0.4 s, like a track's history."""
+
+    def __init__(self) -> None:
+        self.stamps: list[float] = []
+        self.positions: list[np.ndarray] = []
+
+    def add(self, stamp: float, position: np.ndarray) -> None:
+        self.stamps.append(float(stamp))
+        self.positions.append(np.asarray(position, float)[:2].copy())
+        horizon = stamp - (HISTORY + 1) * STEP
+        while len(self.stamps) > 2 and self.stamps[1] < horizon:
+            self.stamps.pop(0)
+            self.positions.pop(0)
+
+    def samples(self, stamp: float) -> np.ndarray:
+        """(8, 2) positions at stamp − 0.4 s·k, k = 7 … 0 (held at the oldest before the start)."""
+        times = stamp - STEP * np.arange(HISTORY - 1, -1, -1)
+        xy = np.asarray(self.positions)
+        return np.stack([np.interp(times, self.stamps, xy[:, c]) for c in range(2)], axis=1)
+
+
+class SocialPlanner:
+    def __init__(self, predictor: Predictor, config: SocialPlannerConfig = SocialPlannerConfig(), pred_len: int = 8,
+                 seed: int = 0) -> None:
+        self.predictor = predictor
+        self.config = config
+        self.pred_len = pred_len
+        self.rng = np.random.default_rng(seed)
+
+    def robot_subgoal(self, position: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The navigation goal, brought within the prediction horizon's reach: predictors are
+        trained with goals a few metres ahead, not 20 m away."""
+        reach = self.config.goal_lookahead_speed * STEP * self.pred_len
+        offset = goal - position
+        dist = float(np.linalg.norm(offset))
+        return goal if dist <= reach else position + offset * (reach / dist)
+
+    def plan(self, stamp: float, robot_history: np.ndarray, tracks: list[Track], goal: np.ndarray) -> Waypoint:
+        """``robot_history`` (8, 2) as ``RobotHistory.samples``; tracks and goal in the map frame."""
+        c = self.config
+        goal = np.asarray(goal, float)
+        here = robot_history[-1]
+        near = [t for t in tracks if np.linalg.norm(t.position - here) <= c.interaction_radius]
+        if not near or np.linalg.norm(goal - here) <= c.waypoint_distance:
+            return Waypoint(goal, "goal")
+        obs = np.concatenate([robot_history[None], np.stack([t.history for t in near])])[None]  # (1, 1+N, 8, 2)
+        mask = np.ones(obs.shape[:2], bool)
+        goals = None
+        if self.predictor.uses_goals:
+            goals = constant_velocity_goal(obs, self.pred_len)
+            goals[0, 0] = self.robot_subgoal(here, goal)
+        k = c.num_samples if self.predictor.stochastic else 1
+        samples = self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng)
+        path = np.asarray(samples)[:, 0, 0].mean(axis=0)  # the robot's mean predicted path
+        return Waypoint(self._along(np.concatenate([here[None], path]), c.waypoint_distance), "predictor", path)
+
+    @staticmethod
+    def _along(path: np.ndarray, distance: float) -> np.ndarray:
+        """The point at arc length ``distance`` along ``path``, extended straight past its end."""
+        seg = np.diff(path, axis=0)
+        length = np.linalg.norm(seg, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(length)])
+        if cum[-1] < 1e-6:
+            return path[-1]
+        if distance >= cum[-1]:
+            direction = path[-1] - path[0]
+            return path[-1] + direction / np.linalg.norm(direction) * (distance - cum[-1])
+        k = int(np.searchsorted(cum, distance) - 1)
+        w = (distance - cum[k]) / max(length[k], 1e-9)
+        return path[k] + w * seg[k]
