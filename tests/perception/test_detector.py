@@ -88,3 +88,11 @@ def test_leg_pairs_merge_into_one_person():
     merged = detect(scan, PriorMap(BOX), DetectorConfig(merge_radius=0.45))
     got = np.array(sorted(d.position.tolist() for d in merged))
     np.testing.assert_allclose(got, people, atol=0.15)
+
+
+def test_map_grid_lookup_agrees_with_exact_distance():
+    m = PriorMap(np.concatenate([BOX, [[[5.0, 5.0], [8.0, 7.0]]]]))
+    pts = np.random.default_rng(0).uniform(-3, 15, (20000, 2))
+    d = m.distance(pts)
+    near = m.near(pts, 0.2)
+    assert np.all(near[d < 0.19]) and not np.any(near[d > 0.21])  # exact up to half a 2 cm cell

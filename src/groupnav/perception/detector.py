@@ -74,7 +74,7 @@ def foreground_points(scan: Scan, prior_map: PriorMap, config: DetectorConfig) -
     pts = np.stack([scan.pose[0] + r * (ca * c - sa * s), scan.pose[1] + r * (sa * c + ca * s)], axis=1)
     if len(pts) == 0:
         return pts
-    return pts[prior_map.distance(pts) > config.map_tolerance]
+    return pts[~prior_map.near(pts, config.map_tolerance)]
 
 
 def cluster(points: np.ndarray, eps: float, closed: bool = True) -> np.ndarray:

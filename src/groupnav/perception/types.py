@@ -7,7 +7,7 @@ tracking, groups, planning) reads only these, never simulator ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,12 +47,47 @@ class PriorMap:
     """The static environment as line segments ``(S, 2, 2)`` in the map frame (metres)."""
 
     segments: np.ndarray
+    _grids: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Distance of each of ``(K, 2)`` points to the nearest segment (``inf`` if no segment)."""
         if len(self.segments) == 0:
             return np.full(len(points), np.inf)
         return point_segment_distance(points, self.segments).min(axis=1)
+
+    def near(self, points: np.ndarray, tolerance: float, cell: float = 0.02) -> np.ndarray:
+        """Whether each point lies within ``tolerance`` of the map, by lookup in a grid built once.
+
+        The grid (``cell`` m, coarsened to at most 4 M cells) marks the cells
+        whose centre is within ``tolerance``; a lookup is exact to half a cell
+        diagonal and costs a few operations per point instead of one distance
+        per point and segment.
+        """
+        if len(self.segments) == 0:
+            return np.zeros(len(points), bool)
+        key = (tolerance, cell)
+        if key not in self._grids:
+            self._grids[key] = self._near_grid(tolerance, cell)
+        origin, inv_step, grid = self._grids[key]
+        # the grid's outer cells are all far from the map, so points outside it clip onto them
+        ij = np.clip(((points - origin) * inv_step).astype(np.int64), 0, np.array(grid.shape) - 1)
+        return grid[ij[:, 0], ij[:, 1]]
+
+    def _near_grid(self, tolerance: float, cell: float) -> tuple[np.ndarray, float, np.ndarray]:
+        pts = self.segments.reshape(-1, 2)
+        span = pts.max(axis=0) - pts.min(axis=0) + 2 * tolerance
+        step = max(cell, float(np.sqrt(np.prod(span + 4 * cell) / 4e6)))
+        lo, hi = pts.min(axis=0) - tolerance - 2 * step, pts.max(axis=0) + tolerance + 2 * step
+        shape = np.ceil((hi - lo) / step).astype(int)
+        xs = lo[0] + step * (np.arange(shape[0]) + 0.5)
+        ys = lo[1] + step * (np.arange(shape[1]) + 0.5)
+        grid = np.zeros(shape, bool)
+        for start in range(0, shape[0], max(1, 200_000 // shape[1])):  # bounded memory
+            stop = min(shape[0], start + max(1, 200_000 // shape[1]))
+            gx, gy = np.meshgrid(xs[start:stop], ys, indexing="ij")
+            centres = np.stack([gx.ravel(), gy.ravel()], axis=1)
+            grid[start:stop] = (self.distance(centres) <= tolerance).reshape(gx.shape)
+        return lo, 1.0 / step, grid
 
 
 def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
