@@ -49,7 +49,10 @@ def test_library_shape():
     # The straight path (group 3, middle offsets) touches a cell 1 m ahead on its axis at ~0.55 m.
     cell, _ = lib.cell_index(np.array([[1.0, 0.0]]))
     straight = np.flatnonzero((np.abs(lib.paths[:, -1, 1]) < 1e-9))[0]
-    assert abs(lib.contact[cell[0], straight] * lib.config.arc_resolution - 0.55) <= 0.06
+    assert abs(lib.first_contact(int(cell[0]), int(straight)) - 0.55) <= 0.06
+    # Path 0 ends 56° to the right: it never comes within 0.45 m of a point 2.5 m to the left.
+    left, _ = lib.cell_index(np.array([[1.0, 2.5]]))
+    assert lib.first_contact(int(left[0]), 0) is None
 
 
 def test_avoids_a_static_obstacle():

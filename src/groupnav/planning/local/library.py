@@ -9,7 +9,8 @@ angle with a smoothstep in radius, so consecutive segments join without a kink.
 The correspondence grid maps each cell (robot frame, library scale 1) to every
 path passing within ``clearance`` of it, together with the arc length at which
 the path first comes that close, so that a path can be checked only up to a crop
-distance (the planner's range) with one comparison.
+distance (the planner's range) with one comparison. It is sparse (about a sixth
+of the cell–path pairs touch), which keeps the per-cycle work small.
 """
 
 from __future__ import annotations
@@ -18,9 +19,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-
-NEVER = np.uint8(255)  # "this path never comes within the clearance of this cell"
-
 
 @dataclass(frozen=True)
 class LibraryConfig:
@@ -49,11 +47,21 @@ class PathLibrary:
     end_direction: np.ndarray  # (343,) rad, polar angle of the path's end point
     grid_origin: np.ndarray  # (2,) lower-left corner of the grid
     grid_shape: tuple[int, int]
-    contact: np.ndarray  # (cells, 343) uint8 first-contact arc length / arc_resolution, NEVER if none
+    # First contacts as a sparse cell → (path, arc) table: for cell c, entries
+    # indptr[c]:indptr[c+1] of contact_path and contact_arc (arc in arc_resolution units).
+    indptr: np.ndarray  # (cells + 1,) int64
+    contact_path: np.ndarray  # (nnz,) int16
+    contact_arc: np.ndarray  # (nnz,) uint8
 
     @property
     def num_paths(self) -> int:
         return int(self.paths.shape[0])
+
+    def first_contact(self, cell: int, path: int) -> float | None:
+        """Arc length (m) at which ``path`` first comes within the clearance of ``cell``."""
+        lo, hi = self.indptr[cell], self.indptr[cell + 1]
+        hit = np.flatnonzero(self.contact_path[lo:hi] == path)
+        return None if not len(hit) else float(self.contact_arc[lo + hit[0]]) * self.config.arc_resolution
 
     def cell_index(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat cell index of each point and whether it lies on the grid."""
@@ -133,9 +141,10 @@ def build_library(config: LibraryConfig = LibraryConfig()) -> PathLibrary:
     cell_ids = ij[sample, offset, 0] * shape[1] + ij[sample, offset, 1]
     path_id, sample_in_path = np.divmod(sample, sub.shape[1])
     # Samples run path by path in increasing arc length, so the first occurrence of a
-    # (cell, path) key is its first contact.
+    # (cell, path) key is its first contact; np.unique also sorts the keys by cell.
     keys, first = np.unique(cell_ids * len(paths) + path_id, return_index=True)
-    contact = np.full(num_cells * len(paths), NEVER, dtype=np.uint8)
-    contact[keys] = np.minimum(arc_q[sample_in_path[first]], NEVER - 1)
-    contact = contact.reshape(num_cells, len(paths))
-    return PathLibrary(config, paths, arc, group, end_direction, lo, shape, contact)
+    cell_of, path_of = np.divmod(keys, len(paths))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cell_of, minlength=num_cells))])
+    arc_of = np.minimum(arc_q[sample_in_path[first]], 254).astype(np.uint8)
+    return PathLibrary(config, paths, arc, group, end_direction, lo, shape, indptr,
+                       path_of.astype(np.int16), arc_of)

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from groupnav.planning.local.library import NEVER, LibraryConfig, PathLibrary, build_library
+from groupnav.data.windows import ragged_arange
+from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_library
 from groupnav.sim.robot import Command
 
 
@@ -61,9 +62,12 @@ class LocalPlan:
 
 
 def _thin(points: np.ndarray, voxel: float) -> np.ndarray:
+    """One point per ``voxel``-sized cell (the first seen), keeping scan order."""
     if len(points) == 0 or voxel <= 0:
         return points
-    _, keep = np.unique(np.floor(points / voxel).astype(np.int64), axis=0, return_index=True)
+    ij = np.floor(points / voxel).astype(np.int64)
+    key = (ij[:, 0] << 32) + (ij[:, 1] & 0xFFFFFFFF)
+    _, keep = np.unique(key, return_index=True)
     return points[np.sort(keep)]
 
 
@@ -84,7 +88,9 @@ class LocalPlanner:
         goal = np.asarray(goal, float)
         goal_dir = math.atan2(goal[1], goal[0])
         goal_dist = float(np.hypot(*goal))
-        obstacles = _thin(np.asarray(obstacles, float).reshape(-1, 2), c.voxel_size)
+        obstacles = np.asarray(obstacles, float).reshape(-1, 2)
+        reach = c.range + c.library.clearance * max(c.scales)
+        obstacles = _thin(obstacles[np.hypot(obstacles[:, 0], obstacles[:, 1]) <= reach], c.voxel_size)
         diff = np.angle(np.exp(1j * (self.rotations - goal_dir)))
         candidates = np.flatnonzero(np.abs(diff) <= np.deg2rad(c.max_rotation_from_goal_deg) + 1e-9)
         attempts = [(s, c.range) for s in c.scales]
@@ -107,9 +113,14 @@ class LocalPlanner:
         local = np.stack([cos * near[:, 0] + sin * near[:, 1], -sin * near[:, 0] + cos * near[:, 1]], -1) / scale
         cells, inside = lib.cell_index(local)  # (R, M)
         crop_q = int(crop / scale / c.library.arc_resolution)
-        contact = lib.contact[cells]  # (R, M, 343)
-        hits = (contact <= crop_q) & (contact != NEVER) & inside[..., None]
-        blocked = hits.sum(axis=1) >= c.points_to_block  # (R, 343)
+        rows, cols = np.nonzero(inside)  # points on the grid, by rotation
+        cell = cells[rows, cols]
+        lo, n = lib.indptr[cell], lib.indptr[cell + 1] - lib.indptr[cell]
+        entry = np.repeat(lo, n) + ragged_arange(n)  # every (point, touching path) entry
+        close = lib.contact_arc[entry] <= crop_q
+        key = np.repeat(rows, n)[close] * lib.num_paths + lib.contact_path[entry][close]
+        counts = np.bincount(key, minlength=len(rot) * lib.num_paths).reshape(len(rot), lib.num_paths)
+        blocked = counts >= c.points_to_block  # (R, 343)
         free = ~blocked
         if not free.any():
             return None
