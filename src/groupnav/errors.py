@@ -7,3 +7,7 @@ class GroupnavError(Exception):
 
 class DataFormatError(GroupnavError):
     """A data file that does not follow its documented format; the message names FILE:LINE."""
+
+
+class MissingWeights(GroupnavError):
+    """A neural model has no trained weights for the requested split; the message names the command that trains them."""

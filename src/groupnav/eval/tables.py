@@ -13,6 +13,7 @@ from tqdm import tqdm
 
 from groupnav.data.splits import SPLITS, load_split
 from groupnav.data.windows import WindowConfig
+from groupnav.errors import MissingWeights
 from groupnav.eval.prediction import average_over_splits, evaluate_predictor
 from groupnav.predict.registry import build_predictor
 
@@ -74,15 +75,22 @@ def build_table(
     goal_modes = goal_modes or {}
     windows = {s: load_split(s, "test", config, data_dir) for s in SPLITS}
     jobs = [(m, g, s) for m in models for g in goal_modes.get(m, ["none"]) for s in SPLITS]
-    results: dict[tuple[str, str], dict[str, dict]] = {}
+    results: dict[tuple[str, str], dict[str, dict | None]] = {}
+    missing: list[str] = []
     for model, goal, split in tqdm(jobs, desc="table", disable=not progress, leave=False):
-        results.setdefault((model, goal), {})[split] = evaluate_split(
-            model, split, config, num_samples, seed, goal, windows=windows[split]
-        )
+        try:
+            entry = evaluate_split(model, split, config, num_samples, seed, goal, windows=windows[split])
+        except MissingWeights as exc:  # a model not trained for every split: its cell stays empty
+            entry = None
+            missing.append(str(exc))
+        results.setdefault((model, goal), {})[split] = entry
     rows = []
     for (model, goal), per_split in results.items():
-        stochastic = next(iter(per_split.values()))["samples"] > 1
-        avg = average_over_splits(per_split)
+        done = {s: e for s, e in per_split.items() if e is not None}
+        if not done:
+            continue
+        stochastic = next(iter(done.values()))["samples"] > 1
+        avg = average_over_splits(done) if len(done) == len(SPLITS) else None
         for reduction in ("k1", "scene_min", "per_ped") if stochastic else ("k1",):
             rows.append({
                 "source": "ours",
@@ -90,8 +98,8 @@ def build_table(
                 "goal": goal,
                 "metric": reduction,
                 "samples": num_samples if stochastic else 1,
-                "splits": {s: per_split[s][reduction] for s in SPLITS},
-                "avg": avg[reduction],
+                "splits": {s: (done[s][reduction] if s in done else None) for s in SPLITS},
+                "avg": None if avg is None else avg[reduction],
             })
     reference = []
     if config.obs_len == 8 and config.pred_len == 8:
@@ -102,7 +110,8 @@ def build_table(
                 "splits": {s: ({"ade": figures[s][0], "fde": figures[s][1]} if s in figures else None) for s in SPLITS},
                 "avg": {"ade": figures["avg"][0], "fde": figures["avg"][1]},
             })
-    return {"obs_len": config.obs_len, "pred_len": config.pred_len, "samples": num_samples, "seed": seed, "rows": rows, "reference": reference}
+    return {"obs_len": config.obs_len, "pred_len": config.pred_len, "samples": num_samples, "seed": seed,
+            "rows": rows, "reference": reference, "missing": missing}
 
 
 def _cell(figure: dict | None) -> str:
@@ -126,4 +135,5 @@ def table_markdown(table: dict) -> str:
         f"seed {table['seed']}. **ours** = measured by `groupnav predict table`; "
         "reference = published figures (design.md §3), not measured here."
     )
-    return title + "\n\n" + "\n".join(lines) + "\n"
+    notes = "".join(f"\n- not shown: {m}" for m in table.get("missing", []))
+    return title + "\n\n" + "\n".join(lines) + "\n" + (f"\nEmpty cells:{notes}\n" if notes else "")

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, MissingWeights
 from groupnav.predict.base import Predictor
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint
@@ -104,7 +104,7 @@ def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike 
             raise GroupnavError(f"model {model!r} needs --checkpoint when evaluated on your own files")
         checkpoint = shipped_weights(model, split)
         if not checkpoint.is_file():
-            raise GroupnavError(
+            raise MissingWeights(
                 f"no shipped {model} weights for split {split!r} ({checkpoint.name}); train them with "
                 f"`groupnav predict train --model {model} --split {split}` and pass --checkpoint"
             )
