@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from groupnav.planning.local import LocalPlanner, build_library
 from groupnav.sim.robot import Robot

@@ -19,12 +19,11 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numpy as np
 import torch
 from torch import nn
 
 from groupnav.predict.batching import AgentBatch
-from groupnav.predict.sgan import PoolNet, TrajectoryEncoder, mlp
+from groupnav.predict.sgan import PoolNet, TrajectoryEncoder, check_choices, draw_noise, mlp
 
 # Below this displacement per 0.4 s step (0.1 m/s) a heading is not defined.
 MIN_HEADING_STEP = 0.04
@@ -50,13 +49,8 @@ class NaviGANConfig:
     d_h_dim: int = 48
 
     def __post_init__(self) -> None:
-        choices = {"noise_type": ("global", "ped"), "pooling": ("pool_net", "group"), "mix": ("attention", "sum"),
-                   "d_type": ("global", "local")}
-        for key, valid in choices.items():
-            if getattr(self, key) not in valid:
-                raise ValueError(f"model.{key} must be one of {', '.join(valid)}, got {getattr(self, key)!r}")
-        if self.noise_dim >= self.decoder_h_dim:
-            raise ValueError("model.noise_dim must be smaller than model.decoder_h_dim")
+        check_choices(self, {"noise_type": ("global", "ped"), "pooling": ("pool_net", "group"),
+                             "mix": ("attention", "sum"), "d_type": ("global", "local")})
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -103,12 +97,7 @@ class NaviGANGenerator(nn.Module):
             self.attention = nn.Linear(2 * h_dec, 2)
 
     def noise(self, batch: AgentBatch, k: int, generator: torch.Generator | None) -> torch.Tensor:
-        c = self.config
-        device = batch.obs.device
-        if c.noise_type == "global":
-            z = torch.randn(k, batch.num_scenes, c.noise_dim, generator=generator, device=device)
-            return z[:, batch.scene].reshape(k * batch.num_agents, c.noise_dim)
-        return torch.randn(k * batch.num_agents, c.noise_dim, generator=generator, device=device)
+        return draw_noise(batch, k, self.config.noise_dim, self.config.noise_type, generator)
 
     def encode(self, batch: AgentBatch) -> tuple[torch.Tensor, torch.Tensor]:
         if batch.goals is None:

@@ -37,15 +37,29 @@ class SGANConfig:
     d_h_dim: int = 48
 
     def __post_init__(self) -> None:
-        choices = {"noise_type": ("global", "ped"), "pooling": ("none", "pool_net"), "d_type": ("global", "local")}
-        for key, valid in choices.items():
-            if getattr(self, key) not in valid:
-                raise ValueError(f"model.{key} must be one of {', '.join(valid)}, got {getattr(self, key)!r}")
-        if self.noise_dim >= self.decoder_h_dim:
-            raise ValueError("model.noise_dim must be smaller than model.decoder_h_dim")
+        check_choices(self, {"noise_type": ("global", "ped"), "pooling": ("none", "pool_net"), "d_type": ("global", "local")})
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def check_choices(config, choices: dict[str, tuple[str, ...]]) -> None:
+    """Raise a ValueError naming the ``model.`` key whose value is not one of its choices."""
+    for key, valid in choices.items():
+        if getattr(config, key) not in valid:
+            raise ValueError(f"model.{key} must be one of {', '.join(valid)}, got {getattr(config, key)!r}")
+    if config.noise_dim >= config.decoder_h_dim:
+        raise ValueError("model.noise_dim must be smaller than model.decoder_h_dim")
+
+
+def draw_noise(batch: AgentBatch, k: int, dim: int, kind: str, generator: torch.Generator | None) -> torch.Tensor:
+    """(k·P, dim) standard normal noise for k samples: one draw per scene ("global",
+    shared by its agents) or per agent ("ped")."""
+    device = batch.obs.device
+    if kind == "global":
+        z = torch.randn(k, batch.num_scenes, dim, generator=generator, device=device)
+        return z[:, batch.scene].reshape(k * batch.num_agents, dim)
+    return torch.randn(k * batch.num_agents, dim, generator=generator, device=device)
 
 
 def mlp(dims: list[int], final_activation: bool = True) -> nn.Sequential:
@@ -146,12 +160,7 @@ class SGANGenerator(nn.Module):
             self.step_mlp = mlp([c.decoder_h_dim + c.bottleneck_dim, c.mlp_dim, c.decoder_h_dim])
 
     def noise(self, batch: AgentBatch, k: int, generator: torch.Generator | None) -> torch.Tensor:
-        c = self.config
-        device = batch.obs.device
-        if c.noise_type == "global":
-            z = torch.randn(k, batch.num_scenes, c.noise_dim, generator=generator, device=device)
-            return z[:, batch.scene].reshape(k * batch.num_agents, c.noise_dim)
-        return torch.randn(k * batch.num_agents, c.noise_dim, generator=generator, device=device)
+        return draw_noise(batch, k, self.config.noise_dim, self.config.noise_type, generator)
 
     def encode(self, batch: AgentBatch) -> torch.Tensor:
         """Decoder context per agent (P, decoder_h_dim − noise_dim), shared by all samples."""
