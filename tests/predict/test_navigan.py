@@ -84,3 +84,20 @@ def test_moving_the_goal_moves_the_prediction(tiny_root, tmp_path):
     moved = predictor.predict(obs, mask, 8, 1, goals=moved_goal, rng=np.random.default_rng(0))[0, 0, :, -1]
     shift = moved - base  # (agents, 2)
     assert np.all(shift[:, 1] > 0.5)  # the endpoints follow the goal by a good part of the 2 m
+
+
+def test_group_navigan_trains_with_per_file_group_flags(tiny_root, tmp_path):
+    from groupnav.data.splits import load_split, true_step_seconds
+    from groupnav.predict.neural import windows_same_group
+
+    windows = load_split("eth", "train", data_dir=tiny_root)
+    flags = windows_same_group(windows)
+    n = windows.mask.shape[1]
+    assert flags.shape == (windows.num_windows, n, n) and flags.dtype == bool
+    assert (flags == flags.transpose(0, 2, 1)).all() and not flags[:, range(n), range(n)].any()
+    assert not flags[~windows.mask].any()
+    assert true_step_seconds(tiny_root / "biwi_eth_train.txt") == pytest.approx(10 / 15)
+    config = load_train_config(model="group-navigan", split="eth", epochs=1, batch_size=8, eval_every=5,
+                               best_k=2, val_samples=2, threads=1)
+    summary = train(config, tmp_path / "gn", data_dir=tiny_root, progress=False)
+    assert summary["status"] == "finished" and (tmp_path / "gn" / "best.pt").is_file()

@@ -21,6 +21,17 @@ SPLITS: dict[str, tuple[str, ...]] = {
     "zara2": ("crowds_zara02",),
 }
 PARTS = ("train", "val", "test")
+
+# Real time between two samples of a scene's files where it is not the 0.4 s the
+# protocol assumes: biwi_eth samples every 10 frames of a 15 fps video (docs/groups.md).
+# The protocol keeps 0.4 s for comparability; physical quantities (speeds for group
+# detection) use these.
+TRUE_STEP_S = {"biwi_eth": 10 / 15}
+PROTOCOL_STEP_S = 0.4
+
+
+def true_step_seconds(path: Path) -> float:
+    return TRUE_STEP_S.get(scene_of(Path(path)), PROTOCOL_STEP_S)
 PART_DIRS = {"test": "all_data", "train": "train", "val": "val"}
 
 

@@ -44,11 +44,24 @@ def build_networks(config: SGANConfig | NaviGANConfig) -> tuple[nn.Module, SGAND
     return GENERATORS[type(config)](config), SGANDiscriminator(config)
 
 
-def same_group_flags(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """I_ij (W, N, N) bool of observed windows, from the shipped group classifier."""
+def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None) -> np.ndarray:
+    """I_ij (W, N, N) bool of observed windows, from the shipped group classifier;
+    ``dt`` is the windows' real sample interval (default 0.4 s)."""
     from groupnav.groups.api import detect_groups, same_group_matrix
 
-    return same_group_matrix(detect_groups(obs, mask)).astype(bool)
+    return same_group_matrix(detect_groups(obs, mask, dt=dt)).astype(bool)
+
+
+def windows_same_group(windows) -> np.ndarray:
+    """I_ij of every window of a ``Windows`` set, each file at its real sample interval."""
+    from groupnav.data.splits import true_step_seconds
+
+    out = np.zeros(windows.mask.shape + windows.mask.shape[-1:], bool)
+    for k, path in enumerate(windows.files):  # a handful of files, each vectorised
+        rows = windows.file_index == k
+        if rows.any():
+            out[rows] = same_group_flags(windows.obs[rows], windows.mask[rows], true_step_seconds(path))
+    return out
 
 
 def data_protocol(split: str | None, obs_len: int, pred_len: int) -> dict:

@@ -29,7 +29,7 @@ from groupnav.eval.prediction import evaluate_predictor, goals_for
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
 from groupnav.predict.losses import smoothed_bce, variety_loss
-from groupnav.predict.neural import GeneratorPredictor, build_networks, data_protocol, model_config, same_group_flags
+from groupnav.predict.neural import GeneratorPredictor, build_networks, data_protocol, model_config, windows_same_group
 from groupnav.predict.sgan import integrate
 
 
@@ -228,7 +228,7 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
     uses_goals = getattr(generator, "uses_goals", False)
     goal_mode = {"final": "oracle", "cv": "cv"}[config.train_goal] if uses_goals else "none"
     train_goals = goals_for(train_set, goal_mode)
-    same_group = same_group_flags(train_set.obs, train_set.mask) if getattr(arch, "pooling", "") == "group" else None
+    same_group = windows_same_group(train_set) if getattr(arch, "pooling", "") == "group" else None
 
     per_epoch = math.ceil(train_set.num_windows / config.batch_size)
     total = config.epochs * per_epoch
