@@ -26,6 +26,7 @@ def save_checkpoint(state: dict, path: str | os.PathLike) -> Path:
     os.close(fd)
     try:
         torch.save({"format": FORMAT, "version": VERSION, **state}, tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a checkpoint is meant to be shared
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
