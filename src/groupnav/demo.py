@@ -1,34 +1,88 @@
-"""``groupnav demo``: the main job on built-in defaults.
+"""``groupnav demo``: the main job on built-in defaults (no data download).
 
-Until the navigation stack lands, the demo is the prediction baseline table
-(Linear, CV, CV-S on the five ETH/UCY splits) beside the published figures.
+The paper's scene — 18 people in 6 groups in a 10 m × 20 m area — driven once
+without a social model (``direct``) and once with the social planner, same
+seed. Writes the trajectory figure (the paper's Fig. 3 style), a GIF of the
+social episode and the metrics (markdown and JSON), and prints the metrics
+table. The social planner runs Social GAN (shipped UNIV-split weights) until
+trained Group-Navi GAN weights ship; ``--planners direct,group-navigan`` then
+selects the paper's system.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import time
+from pathlib import Path
 
-from groupnav.data.cli import add_data_dir_option
-from groupnav.data.windows import WindowConfig
-from groupnav.eval.tables import build_table, table_markdown
-from groupnav.report import print_json
+from groupnav.errors import GroupnavError
+from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
+from groupnav.report import markdown_table, print_json
+from groupnav.sim.scenario import load_scenario
+from groupnav.viz.episode import animate, plot_trajectories
 
-DEMO_MODELS = ["linear", "cv", "cv-s"]
+DEMO_PLANNERS = ("direct", "sgan")
+SHOWN = ("success", "time_to_goal", "collisions", "min_gap", "intimate_time_frac", "personal_time_frac",
+         "group_intrusions", "group_intrusion_time_frac", "disturbance", "path_ratio")
+
+
+def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple[str, ...],
+             progress: bool = True) -> dict:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scenario = load_scenario(scenario_name)
+    results = {}
+    for planner in planners:
+        t0 = time.perf_counter()
+        results[planner] = run_episode(scenario, seed, NavConfig(planner=planner))
+        if progress:
+            print(f"  {planner}: episode simulated in {time.perf_counter() - t0:.1f} s")
+    files = [plot_trajectories({p: r.trace for p, r in results.items()}, out / "trajectories.png",
+                               scenario.segments(), f"{scenario.name}, seed {seed}")]
+    shown = planners[-1]
+    files.append(animate(results[shown].trace, out / f"episode_{shown}.gif", results[shown].waypoints,
+                         scenario.segments(), every=3, title=shown))
+    metrics = {p: r.metrics for p, r in results.items()}
+    table = markdown_table(["metric", *planners], [[k, *(_fmt(metrics[p][k]) for p in planners)] for k in SHOWN])
+    (out / "metrics.md").write_text(f"# {scenario.name}, seed {seed}\n\n{table}\n")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    files += [out / "metrics.md", out / "metrics.json"]
+    return {"out_dir": str(out), "files": [str(f) for f in files], "metrics": metrics, "table": table}
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    table = build_table(DEMO_MODELS, WindowConfig(), 20, args.seed, data_dir=args.data_dir, progress=not args.json)
+    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+    unknown = [p for p in planners if p not in PLANNERS]
+    if unknown:
+        raise GroupnavError(f"unknown planner(s) {', '.join(unknown)}; valid: {', '.join(PLANNERS)}")
+    if not args.json:
+        print(f"groupnav demo: {args.scenario}, seed {args.seed}, planners {', '.join(planners)}")
+    result = run_demo(args.out, args.scenario, args.seed, planners, progress=not args.json)
     if args.json:
-        print_json(table)
+        print_json({k: v for k, v in result.items() if k != "table"})
     else:
-        print("groupnav demo: prediction baselines on ETH/UCY (8 → 8 steps)\n")
-        print(table_markdown(table))
+        print()
+        print(result["table"])
+        print(f"\nfiles in {result['out_dir']}: " + ", ".join(Path(f).name for f in result["files"]))
     return 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("demo", help="the main job on built-in defaults")
-    add_data_dir_option(p)
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p = subparsers.add_parser("demo", help="the main job: the paper's scene with and without the social model")
+    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--scenario", default="paper-6groups", help="built-in name or TOML file")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--planners", default=",".join(DEMO_PLANNERS), help="comma-separated, compared in one figure")
+    p.add_argument("--json", action="store_true", help="print the files and metrics as JSON")
     p.set_defaults(func=_cmd_demo)

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+import torch
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, episode_metrics
@@ -89,8 +90,19 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
 
 
 def run_episode(scenario: Scenario, seed: int, config: NavConfig = NavConfig()) -> EpisodeResult:
+    """One episode; the stack runs on one thread, as on the robot's one core (the small
+    per-cycle tensors only lose from threads, badly so on a loaded machine)."""
     if config.planner not in PLANNERS:
         raise GroupnavError(f"unknown planner {config.planner!r}; valid: {', '.join(PLANNERS)}")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _run_episode(scenario, seed, config)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _run_episode(scenario: Scenario, seed: int, config: NavConfig) -> EpisodeResult:
     world = World(scenario, seed=seed)
     goal = world.robot_goal.copy()
     perception = Perception(world.prior_map())
