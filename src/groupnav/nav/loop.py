@@ -116,6 +116,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig) -> EpisodeRes
     next_plan = 0.0
     records, waypoints = [], []
     cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
+    per_step = []  # the whole stack's time per step, for medians
     steps = 0
     while not world.done:
         records.append(world.ground_truth())
@@ -135,6 +136,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig) -> EpisodeRes
         cost["perception"] += t1 - t0
         cost["social"] += t2 - t1
         cost["local"] += t3 - t2
+        per_step.append(t3 - t0)
         waypoints.append(np.asarray(waypoint, float))
         world.step(command)
         steps += 1
@@ -149,4 +151,5 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig) -> EpisodeRes
     metrics = episode_metrics(trace)
     timing = {k: 1e3 * v / max(steps, 1) for k, v in cost.items()}
     timing["stack_ms_per_step"] = sum(timing.values())
+    timing["stack_ms_median"] = 1e3 * float(np.median(per_step)) if per_step else 0.0
     return EpisodeResult(metrics, trace, np.array(waypoints), timing)

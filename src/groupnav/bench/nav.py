@@ -1,0 +1,42 @@
+"""Navigation benchmark: the planning stack per 0.1 s cycle (perception, social planner,
+local planner) on the paper's scene with 18 people, one thread, and the wall time of a
+whole episode with metrics and counterfactual.
+
+Targets (issue 7): stack median ≤ 10 ms per cycle; a 60 s episode ≤ 10 s wall. The
+simulator step alone is timed in the same process as the reference.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.sim.robot import Command
+from groupnav.sim.scenario import load_scenario
+from groupnav.sim.world import World
+
+
+def run() -> dict:
+    scenario = replace(load_scenario("paper-6groups"), duration=20.0)
+    world = World(scenario, seed=0)
+    t0 = time.perf_counter()
+    steps = int(scenario.duration / scenario.dt)
+    for _ in range(steps):
+        world.step(Command(0.5, 0.0))
+    sim_ms = 1e3 * (time.perf_counter() - t0) / steps
+    out: dict = {"sim_step_ms_reference": sim_ms}
+    for planner in ("direct", "sgan"):
+        t0 = time.perf_counter()
+        result = run_episode(scenario, 0, NavConfig(planner=planner, stop_at_goal=False))
+        wall = time.perf_counter() - t0
+        out[planner] = {
+            "stack_ms_median": result.timing["stack_ms_median"],
+            "stack_ms_mean": result.timing["stack_ms_per_step"],
+            "perception_ms_mean": result.timing["perception"],
+            "social_ms_mean": result.timing["social"],
+            "local_ms_mean": result.timing["local"],
+            "episode_wall_s_per_60_s_simulated": wall * 60.0 / scenario.duration,
+        }
+    out["targets"] = {"stack_ms_median": 10.0, "episode_wall_s_per_60_s_simulated": 10.0}
+    return out
