@@ -14,7 +14,7 @@ from groupnav.eval.tables import SPLIT_TITLES, build_table, evaluate_split, tabl
 from groupnav.predict.registry import MODELS, model_spec
 from groupnav.report import markdown_table, print_json
 
-DEFAULT_TABLE_MODELS = "linear,cv,cv-s"
+DEFAULT_TABLE_MODELS = "linear,cv,cv-s,sgan"
 
 
 def _window_config(args: argparse.Namespace) -> WindowConfig:
