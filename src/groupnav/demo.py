@@ -1,12 +1,11 @@
 """``groupnav demo``: the main job on built-in defaults (no data download).
 
-The paper's scene — 18 people in 6 groups in a 10 m × 20 m area — driven once
-without a social model (``direct``) and once with the social planner, same
-seed. Writes the trajectory figure (the paper's Fig. 3 style), a GIF of the
-social episode and the metrics (markdown and JSON), and prints the metrics
-table. The social planner runs Social GAN (shipped UNIV-split weights) until
-trained Group-Navi GAN weights ship; ``--planners direct,group-navigan`` then
-selects the paper's system.
+The paper's scene — 18 people in 6 groups in a 10 m × 20 m area — driven
+without a social model (``direct``), with the social planner on Group-Navi GAN
+(the paper's system) and, as an ablation, on Social GAN; same seed, shipped
+UNIV-split weights. Writes the trajectory figure (the paper's Fig. 3 style), a
+GIF of the last planner's episode and the metrics (markdown and JSON), and
+prints the metrics table.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
 from groupnav.viz.episode import animate, plot_trajectories
 
-DEMO_PLANNERS = ("direct", "sgan")
+DEMO_PLANNERS = ("direct", "sgan", "group-navigan")
 SHOWN = ("success", "time_to_goal", "collisions", "min_gap", "intimate_time_frac", "personal_time_frac",
          "group_intrusions", "group_intrusion_time_frac", "disturbance", "path_ratio")
 
