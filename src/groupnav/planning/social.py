@@ -29,6 +29,13 @@ class SocialPlannerConfig:
     goal_lookahead_speed: float = 1.0  # m/s: the robot's goal for the predictor lies this × horizon ahead
     num_samples: int = 10  # predicted robot paths averaged into the plan
     period: float = STEP  # s, 2.5 Hz
+    # Group pooling hears others only through I_ij, and the pedestrian-trained classifier
+    # never groups the robot. With this rule the robot joins the group of anyone within
+    # join_distance walking within join_angle_deg of its goal direction (off by default:
+    # with the shipped oracle-goal model it changed nothing measurable, docs/navigation.md).
+    robot_joins_groups: bool = False
+    join_distance: float = 3.0  # m
+    join_angle_deg: float = 45.0
 
 
 @dataclass(frozen=True)
@@ -93,9 +100,36 @@ class SocialPlanner:
             goals = constant_velocity_goal(obs, self.pred_len)
             goals[0, 0] = self.robot_subgoal(here, goal)
         k = c.num_samples if self.predictor.stochastic else 1
-        samples = self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng)
+        extra = {}
+        if getattr(self.predictor, "uses_groups", False) and c.robot_joins_groups:
+            extra["same_group"] = self.groups_with_robot(obs, goal)[None]
+        samples = self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng, **extra)
         path = np.asarray(samples)[:, 0, 0].mean(axis=0)  # the robot's mean predicted path
         return Waypoint(self._along(np.concatenate([here[None], path]), c.waypoint_distance), "predictor", path)
+
+    def groups_with_robot(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """I_ij (N, N) for one scene with the robot as agent 0: the classifier's groups among
+        the pedestrians, and the robot a member of the group of every pedestrian near it who
+        walks its way."""
+        from groupnav.predict.neural import same_group_flags
+
+        c = self.config
+        scene = obs[0]  # (N, 8, 2)
+        flags = same_group_flags(obs, np.ones(obs.shape[:2], bool))[0]
+        here = scene[0, -1]
+        to_goal = np.arctan2(goal[1] - here[1], goal[0] - here[0])
+        step = scene[1:, -1] - scene[1:, -2]
+        heading = np.arctan2(step[:, 1], step[:, 0])
+        walks_our_way = (np.linalg.norm(step, axis=1) >= 0.04) & (
+            np.abs(np.angle(np.exp(1j * (heading - to_goal)))) <= np.deg2rad(c.join_angle_deg))
+        near = np.linalg.norm(scene[1:, -1] - here, axis=1) <= c.join_distance
+        joined = np.flatnonzero(walks_our_way & near) + 1
+        if len(joined):
+            members = joined[:, None] == np.arange(len(scene))[None]  # the joined pedestrians
+            members = members.any(0) | flags[joined].any(0)  # and their group-mates
+            members[0] = False
+            flags[0], flags[:, 0] = members, members
+        return flags
 
     @staticmethod
     def _along(path: np.ndarray, distance: float) -> np.ndarray:

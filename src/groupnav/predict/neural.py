@@ -89,7 +89,9 @@ class GeneratorPredictor(Predictor):
         self.uses_goals = getattr(generator, "uses_goals", False)
         self.uses_groups = getattr(self.config, "pooling", None) == "group"
 
-    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None):
+    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
+        """As ``Predictor.predict``; group-pooling models also take ``same_group`` (W, N, N)
+        bool to use instead of the classifier's I_ij (oracle groups, a robot's own rule)."""
         c = self.config
         if obs.shape[-2] != c.obs_len or pred_len != c.pred_len:
             raise GroupnavError(
@@ -100,9 +102,11 @@ class GeneratorPredictor(Predictor):
             torch_gen = torch.Generator(device=self.device).manual_seed(int(rng.integers(2**62)))
         if self.uses_goals and goals is None:
             raise GroupnavError(f"{self.name} is goal-conditioned: pass goals (W, N, 2)")
-        same_group = same_group_flags(obs, mask) if self.uses_groups else None
+        if self.uses_groups and same_group is None:
+            same_group = same_group_flags(obs, mask)
         batch = make_batch(obs, mask, c.obs_len, self.device, with_future=False,
-                           goals=goals if self.uses_goals else None, same_group=same_group)
+                           goals=goals if self.uses_goals else None,
+                           same_group=same_group if self.uses_groups else None)
         with torch.inference_mode():
             positions = integrate(self.generator(batch, num_samples, torch_gen), batch.obs[:, -1])
         out = np.zeros((num_samples, *mask.shape, pred_len, 2))
