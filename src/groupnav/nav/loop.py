@@ -59,12 +59,11 @@ def _to_robot(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 def _trace(records: list, dt: float, robot_radius: float, goal: np.ndarray) -> EpisodeTrace:
     ids = np.unique(np.concatenate([r.ids for r in records])) if records else np.zeros(0)
-    index = {int(i): k for k, i in enumerate(ids)}
     xy = np.full((len(records), len(ids), 2), np.nan)
     radius = np.zeros(len(ids))
     group = np.full(len(ids), -1)
     for t, r in enumerate(records):  # one row per time step; the columns are vectorised
-        cols = np.array([index[int(i)] for i in r.ids], dtype=int)
+        cols = np.searchsorted(ids, r.ids)
         xy[t, cols] = r.positions
         radius[cols] = r.radii
         group[cols] = r.group
@@ -79,12 +78,12 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
     id in order of arrival, which differs once the robot has changed who arrives first.
     """
     world = World(replace(scenario, robot=replace(scenario.robot, visible=False)), seed=seed)
-    index = {int(i): k for k, i in enumerate(ids) if int(i) in set(initial.tolist())}
+    compared = np.intersect1d(ids, initial)
     xy = np.full((steps, len(ids), 2), np.nan)
     for t in range(steps):
         gt = world.ground_truth()
-        known = np.array([int(i) in index for i in gt.ids], bool)
-        xy[t, [index[int(i)] for i in gt.ids[known]]] = gt.positions[known]
+        known = np.isin(gt.ids, compared)
+        xy[t, np.searchsorted(ids, gt.ids[known])] = gt.positions[known]
         world.step(Command(0.0, 0.0))
     return xy
 

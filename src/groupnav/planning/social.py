@@ -15,6 +15,7 @@ import numpy as np
 
 from groupnav.perception.types import Track
 from groupnav.predict.base import Predictor, constant_velocity_goal
+from groupnav.predict.navigan import MIN_HEADING_STEP
 
 HISTORY = 8  # samples
 STEP = 0.4  # s between samples
@@ -90,10 +91,11 @@ class SocialPlanner:
         c = self.config
         goal = np.asarray(goal, float)
         here = robot_history[-1]
-        near = [t for t in tracks if np.linalg.norm(t.position - here) <= c.interaction_radius]
-        if not near or np.linalg.norm(goal - here) <= c.waypoint_distance:
+        histories = np.stack([t.history for t in tracks]) if tracks else np.zeros((0, HISTORY, 2))
+        near = histories[np.linalg.norm(histories[:, -1] - here, axis=1) <= c.interaction_radius]
+        if not len(near) or np.linalg.norm(goal - here) <= c.waypoint_distance:
             return Waypoint(goal, "goal")
-        obs = np.concatenate([robot_history[None], np.stack([t.history for t in near])])[None]  # (1, 1+N, 8, 2)
+        obs = np.concatenate([robot_history[None], near])[None]  # (1, 1+N, 8, 2)
         mask = np.ones(obs.shape[:2], bool)
         goals = None
         if self.predictor.uses_goals:
@@ -120,7 +122,7 @@ class SocialPlanner:
         to_goal = np.arctan2(goal[1] - here[1], goal[0] - here[0])
         step = scene[1:, -1] - scene[1:, -2]
         heading = np.arctan2(step[:, 1], step[:, 0])
-        walks_our_way = (np.linalg.norm(step, axis=1) >= 0.04) & (
+        walks_our_way = (np.linalg.norm(step, axis=1) >= MIN_HEADING_STEP) & (
             np.abs(np.angle(np.exp(1j * (heading - to_goal)))) <= np.deg2rad(c.join_angle_deg))
         near = np.linalg.norm(scene[1:, -1] - here, axis=1) <= c.join_distance
         joined = np.flatnonzero(walks_our_way & near) + 1

@@ -17,43 +17,29 @@ branch and a social/group-force branch (paper §II-B, design.md §5).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import torch
 from torch import nn
 
 from groupnav.predict.batching import AgentBatch
-from groupnav.predict.sgan import PoolNet, TrajectoryEncoder, check_choices, draw_noise, mlp
+from groupnav.predict.sgan import NetworkSizes, PoolNet, TrajectoryEncoder, check_choices, draw_noise, mlp
 
 # Below this displacement per 0.4 s step (0.1 m/s) a heading is not defined.
 MIN_HEADING_STEP = 0.04
 
 
 @dataclass
-class NaviGANConfig:
+class NaviGANConfig(NetworkSizes):
     """Architecture; sizes follow the Social GAN 20VP generator per branch."""
 
-    obs_len: int = 8
-    pred_len: int = 8
-    embedding_dim: int = 16
-    encoder_h_dim: int = 32
-    decoder_h_dim: int = 32
-    mlp_dim: int = 64
-    noise_dim: int = 8
     noise_type: str = "ped"  # n_i: one draw per agent (paper); "global": one per scene
     pooling: str = "pool_net"  # "pool_net" (Navi-GAN) or "group" (Group-Navi GAN)
-    pool_hidden_dim: int = 512
-    bottleneck_dim: int = 8
     mix: str = "attention"  # "attention" (original code) or "sum" (ablation)
-    d_type: str = "global"
-    d_h_dim: int = 48
 
     def __post_init__(self) -> None:
         check_choices(self, {"noise_type": ("global", "ped"), "pooling": ("pool_net", "group"),
                              "mix": ("attention", "sum"), "d_type": ("global", "local")})
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def group_pool_weights(batch: AgentBatch) -> torch.Tensor:

@@ -18,8 +18,8 @@ from groupnav.predict.batching import AgentBatch
 
 
 @dataclass
-class SGANConfig:
-    """Architecture of generator and discriminator (defaults: the released 20V settings)."""
+class NetworkSizes:
+    """Sizes shared by every generator/discriminator pair (defaults: the released Social GAN)."""
 
     obs_len: int = 8
     pred_len: int = 8
@@ -29,18 +29,24 @@ class SGANConfig:
     mlp_dim: int = 64  # hidden width of the context MLP and of the discriminator's classifier
     noise_dim: int = 8
     noise_type: str = "global"  # "global": one noise vector per scene; "ped": one per pedestrian
-    pooling: str = "none"  # "none" (20V) or "pool_net" (20VP)
-    pool_every_step: bool = False  # pool at every decoder step instead of once at the end of observation
     pool_hidden_dim: int = 512
     bottleneck_dim: int = 8
     d_type: str = "global"  # "global": trajectory only; "local": trajectory plus pooling
     d_h_dim: int = 48
 
-    def __post_init__(self) -> None:
-        check_choices(self, {"noise_type": ("global", "ped"), "pooling": ("none", "pool_net"), "d_type": ("global", "local")})
-
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+@dataclass
+class SGANConfig(NetworkSizes):
+    """Architecture of generator and discriminator (defaults: the released 20V settings)."""
+
+    pooling: str = "none"  # "none" (20V) or "pool_net" (20VP)
+    pool_every_step: bool = False  # pool at every decoder step instead of once at the end of observation
+
+    def __post_init__(self) -> None:
+        check_choices(self, {"noise_type": ("global", "ped"), "pooling": ("none", "pool_net"), "d_type": ("global", "local")})
 
 
 def check_choices(config, choices: dict[str, tuple[str, ...]]) -> None:
@@ -135,7 +141,7 @@ class PoolNet(nn.Module):
 
     def _pool_one_scene(self, h: torch.Tensor, pos: torch.Tensor, pair_weight: torch.Tensor | None) -> torch.Tensor:
         """All P² pairs of one scene (the on-line case): dense broadcasting instead of
-        gathers, about 3× faster; pairs are in ``scene_pairs`` order (i major)."""
+        gathers; pairs are in ``scene_pairs`` order (i major)."""
         pos_proj, per_j = self._per_agent(h, pos)
         feats = torch.relu(self.out(torch.relu(per_j[None, :, :] - pos_proj[:, None, :])))  # (i, j, out)
         if pair_weight is not None:

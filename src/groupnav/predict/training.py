@@ -147,7 +147,8 @@ def variety_step(generator, batch, best_k: int, noise: torch.Generator) -> tuple
     The minimum over k passes gradient only to each scene's best sample, so the k
     samples are decoded without autograd, and only the chosen ones (plus the
     adversarial sample) are decoded again with it: the same loss and the same
-    gradient as back-propagating through all k, for about a third of the work.
+    gradient as back-propagating through all k, with a backward pass over 2 of
+    the k samples.
     """
     context = generator.encode(batch)
     z = generator.noise(batch, best_k, noise)
