@@ -49,3 +49,32 @@ def test_cli_json_summary(tmp_path, capsys, monkeypatch):
     assert set(summary["metrics"]["min_gap"]) == {"mean", "ci95"}
     code = main(["nav", "run", "--scenario", str(scenario), "--planner", "teleport"])
     assert code == 2 and "valid: direct" in capsys.readouterr().err
+
+
+def test_oracle_tracks_are_the_true_histories():
+    import numpy as np
+
+    from groupnav.nav.loop import oracle_tracks
+    from groupnav.sim.world import GroundTruth
+
+    def truth(t, ids, xs):
+        n = len(ids)
+        return GroundTruth(t, np.array(ids), np.stack([xs, np.zeros(n)], 1), np.zeros((n, 2)), np.full(n, 0.3),
+                           np.zeros(n, int), np.zeros(3), np.zeros(2), 0.3)
+
+    # walker 7 is present throughout and moves 0.1 m per 0.1 s step; walker 3 appears at step 30
+    records = [truth(0.1 * k, [7] if k < 30 else [3, 7], np.array([0.1 * k] if k < 30 else [5.0, 0.1 * k]))
+               for k in range(32)]
+    by_id = {t.id: t for t in oracle_tracks(records, 0.1)}
+    np.testing.assert_allclose(by_id[7].history[:, 0], 3.1 - 0.4 * np.arange(7, -1, -1))
+    assert by_id[7].history_valid == 8
+    assert by_id[3].history_valid == 1 and (by_id[3].history[:, 0] == 5.0).all()  # held before its first sighting
+
+
+def test_step_hook_sees_every_step_and_the_social_plan():
+    seen = []
+    result = run_episode(short(seconds=2.0), 0, NavConfig(planner="oracle-group-navigan", counterfactual=False),
+                         on_step=seen.append)
+    assert len(seen) == len(result.waypoints) - (1 if result.metrics["success"] else 0)
+    planned = [r.social_plan for r in seen if r.social_plan is not None and r.social_plan.source == "predictor"]
+    assert planned and planned[-1].scene_paths.shape[0] == planned[-1].same_group.shape[0]

@@ -52,6 +52,6 @@ def test_robot_joins_the_group_of_someone_walking_its_way_nearby():
     ahead_against = track(2, (2.0, -1.0), (-1.0, 0.0)).history[None]
     far_same_way = track(3, (8.0, 0.0), (1.0, 0.0)).history[None]
     obs = np.concatenate([robot, ahead_same_way, ahead_against, far_same_way])[None]
-    flags = planner.groups_with_robot(obs, np.array([15.0, 0.0]))
+    flags = planner.group_flags(obs, np.array([15.0, 0.0]))
     assert flags[0].tolist() == [False, True, False, False]
     assert (flags == flags.T).all()

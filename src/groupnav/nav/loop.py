@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 import torch
@@ -18,20 +19,34 @@ import torch
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, episode_metrics
 from groupnav.perception.pipeline import Perception
+from groupnav.perception.types import Scan, Track
+from groupnav.planning.classical import CONTROLLERS
 from groupnav.planning.local import LocalPlanner
-from groupnav.planning.social import RobotHistory, SocialPlanner, SocialPlannerConfig
+from groupnav.planning.social import HISTORY, STEP, RobotHistory, SocialPlanner, SocialPlannerConfig, Waypoint
 from groupnav.predict.registry import build_predictor
 from groupnav.sim.robot import Command
 from groupnav.sim.scenario import Scenario
-from groupnav.sim.world import World
+from groupnav.sim.world import GroundTruth, World
 
-# planner name → predictor behind the social planner (None: head straight for the goal)
-PLANNERS: dict[str, str | None] = {
-    "direct": None,  # the paper's "without social model"
-    "group-navigan": "group-navigan",  # the paper's system
-    "navigan": "navigan",  # ablation: pooling without groups
-    "sgan": "sgan",  # ablation: a predictor that does not know the goal
-    "cv": "cv",  # ablation: the robot's own constant-velocity extrapolation
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """What drives the robot: the local planner towards the goal (``predictor`` None), the
+    social planner on a predictor, or a classical ``controller`` commanding velocities."""
+
+    predictor: str | None = None
+    oracle: bool = False  # ground-truth tracks and groups instead of perception (an ablation)
+    controller: str | None = None
+
+
+PLANNERS: dict[str, PlannerSpec] = {
+    "direct": PlannerSpec(),  # the paper's "without social model"
+    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system
+    "oracle-group-navigan": PlannerSpec("group-navigan", oracle=True),  # perfect perception and groups
+    "navigan": PlannerSpec("navigan"),  # ablation: pooling without groups
+    "sgan": PlannerSpec("sgan"),  # ablation: a predictor that does not know the goal
+    "cv": PlannerSpec("cv"),  # ablation: the robot's own constant-velocity extrapolation
+    **{name: PlannerSpec(controller=name) for name in CONTROLLERS},  # classical robots
 }
 
 
@@ -42,6 +57,22 @@ class NavConfig:
     social: SocialPlannerConfig = SocialPlannerConfig()
     counterfactual: bool = True  # also simulate the episode without the robot (disturbance)
     stop_at_goal: bool = True
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """What the stack saw and decided in one simulator step (for recorders such as MCAP)."""
+
+    t: float
+    scan: Scan
+    tracks: list[Track]
+    pose: np.ndarray  # the estimate the stack used (x, y, yaw)
+    true_pose: np.ndarray
+    goal: np.ndarray
+    waypoint: np.ndarray  # map frame
+    social_plan: Waypoint | None  # the social planner's latest output (None: no social planner)
+    local_path: np.ndarray | None  # (P, 2) the local planner's chosen path, map frame (None: none)
+    command: Command
 
 
 @dataclass
@@ -55,6 +86,33 @@ class EpisodeResult:
 def _to_robot(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return (np.asarray(points, float) - pose[:2]) @ np.array([[c, -s], [s, c]])
+
+
+def _to_map(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.asarray(points, float) @ np.array([[c, s], [-s, c]]) + pose[:2]
+
+
+def oracle_tracks(records: list[GroundTruth], dt: float) -> list[Track]:
+    """Perfect tracks of the walkers present now, from the simulator truth of every step so far:
+    histories sampled every 0.4 s like the tracker's (held at the first sighting before it)."""
+    now = records[-1]
+    stride = int(round(STEP / dt))
+    steps = len(records) - 1 - stride * np.arange(HISTORY - 1, -1, -1)  # record index per history row
+    history = np.repeat(now.positions[:, None], HISTORY, axis=1)
+    valid = np.zeros(len(now.ids), int)
+    for row, k in enumerate(steps):  # 8 rows; each vectorised over walkers
+        if k < 0:
+            continue
+        _, now_at, past_at = np.intersect1d(now.ids, records[k].ids, return_indices=True)
+        history[now_at, row] = records[k].positions[past_at]
+        valid[now_at] += 1
+    first = HISTORY - valid  # rows before a walker's first sighting repeat it
+    for row in range(HISTORY - 1):
+        hold = row < first
+        history[hold, row] = history[hold, np.minimum(first[hold], HISTORY - 1)]
+    return [Track(int(i), now.t, p, v, np.zeros((2, 2)), h, int(n), float(n) * STEP, 0)
+            for i, p, v, h, n in zip(now.ids, now.positions, now.velocities, history, valid)]
 
 
 def _trace(records: list, dt: float, robot_radius: float, goal: np.ndarray) -> EpisodeTrace:
@@ -88,30 +146,35 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
     return xy
 
 
-def run_episode(scenario: Scenario, seed: int, config: NavConfig = NavConfig()) -> EpisodeResult:
-    """One episode; the stack runs on one thread, as on the robot's one core (the small
-    per-cycle tensors only lose from threads, badly so on a loaded machine)."""
+def run_episode(scenario: Scenario, seed: int, config: NavConfig = NavConfig(),
+                on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
+    """One episode; ``on_step`` receives a :class:`StepRecord` every simulator step. The
+    stack runs on one thread, as on the robot's one core (the small per-cycle tensors only
+    lose from threads, badly so on a loaded machine)."""
     if config.planner not in PLANNERS:
         raise GroupnavError(f"unknown planner {config.planner!r}; valid: {', '.join(PLANNERS)}")
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        return _run_episode(scenario, seed, config)
+        return _run_episode(scenario, seed, config, on_step)
     finally:
         torch.set_num_threads(threads)
 
 
-def _run_episode(scenario: Scenario, seed: int, config: NavConfig) -> EpisodeResult:
+def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> EpisodeResult:
     world = World(scenario, seed=seed)
     goal = world.robot_goal.copy()
+    spec = PLANNERS[config.planner]
     perception = Perception(world.prior_map())
     local = LocalPlanner()
-    predictor_name = PLANNERS[config.planner]
+    controller = None
+    if spec.controller is not None:
+        controller = CONTROLLERS[spec.controller](world.prior_map(), world.robot.limits, world.dt)
     social = None
-    if predictor_name is not None:
-        social = SocialPlanner(build_predictor(predictor_name, config.predictor_split), config.social, seed=seed)
+    if spec.predictor is not None:
+        social = SocialPlanner(build_predictor(spec.predictor, config.predictor_split), config.social, seed=seed)
     history = RobotHistory()
-    waypoint = goal
+    waypoint, social_plan = goal, None
     next_plan = 0.0
     records, waypoints = [], []
     cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
@@ -122,21 +185,33 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig) -> EpisodeRes
         t0 = time.perf_counter()
         scan = world.scan()
         tracks = perception.step(scan)
+        if spec.oracle:
+            tracks = oracle_tracks(records, world.dt)
         t1 = time.perf_counter()
         pose = scan.pose  # the state estimate, never the true pose
         history.add(world.t, pose[:2])
         if social is not None and world.t >= next_plan - 1e-9:
-            waypoint = social.plan(world.t, history.samples(world.t), tracks, goal).position
+            oracle_groups = records[-1].group if spec.oracle else None
+            social_plan = social.plan(world.t, history.samples(world.t), tracks, goal, oracle_groups)
+            waypoint = social_plan.position
             next_plan += config.social.period
         t2 = time.perf_counter()
-        plan = local.plan(scan.points_sensor(), _to_robot(waypoint, pose))
-        command = local.follow(plan, _to_robot(goal, pose), world.dt)
+        local_path = None
+        if controller is not None:
+            command = controller.command(world.t, pose, (world.robot.v, world.robot.omega), goal, tracks, scan)
+        else:
+            plan = local.plan(scan.points_sensor(), _to_robot(waypoint, pose))
+            command = local.follow(plan, _to_robot(goal, pose), world.dt)
+            local_path = None if plan.path is None else _to_map(plan.path, pose)
         t3 = time.perf_counter()
         cost["perception"] += t1 - t0
         cost["social"] += t2 - t1
         cost["local"] += t3 - t2
         per_step.append(t3 - t0)
         waypoints.append(np.asarray(waypoint, float))
+        if on_step is not None:
+            on_step(StepRecord(world.t, scan, tracks, pose, world.robot.pose.copy(), goal, np.asarray(waypoint, float),
+                               social_plan, local_path, command))
         world.step(command)
         steps += 1
         if config.stop_at_goal and world.robot_at_goal():

@@ -46,6 +46,10 @@ class Waypoint:
     position: np.ndarray
     source: str  # "predictor" or "goal"
     predicted_path: np.ndarray | None = None  # (pred_len, 2) the robot's predicted path, map frame
+    # the scene the predictor saw (agent 0 the robot), for recording and display
+    track_ids: np.ndarray | None = None  # (N - 1,) ids of the tracks in rows 1 …
+    scene_paths: np.ndarray | None = None  # (N, pred_len, 2) mean predicted path of every agent
+    same_group: np.ndarray | None = None  # (N, N) the I_ij used (group-pooling predictors)
 
 
 class RobotHistory:
@@ -86,16 +90,21 @@ class SocialPlanner:
         dist = float(np.linalg.norm(offset))
         return goal if dist <= reach else position + offset * (reach / dist)
 
-    def plan(self, stamp: float, robot_history: np.ndarray, tracks: list[Track], goal: np.ndarray) -> Waypoint:
-        """``robot_history`` (8, 2) as ``RobotHistory.samples``; tracks and goal in the map frame."""
+    def plan(self, stamp: float, robot_history: np.ndarray, tracks: list[Track], goal: np.ndarray,
+             track_groups: np.ndarray | None = None) -> Waypoint:
+        """``robot_history`` (8, 2) as ``RobotHistory.samples``; tracks and goal in the map frame.
+        ``track_groups`` (one label per track, −1 alone) replaces the group classifier (the
+        oracle ablation)."""
         c = self.config
         goal = np.asarray(goal, float)
         here = robot_history[-1]
         histories = np.stack([t.history for t in tracks]) if tracks else np.zeros((0, HISTORY, 2))
-        near = histories[np.linalg.norm(histories[:, -1] - here, axis=1) <= c.interaction_radius]
+        keep = np.linalg.norm(histories[:, -1] - here, axis=1) <= c.interaction_radius
+        near = histories[keep]
         if not len(near) or np.linalg.norm(goal - here) <= c.waypoint_distance:
             return Waypoint(goal, "goal")
         obs = np.concatenate([robot_history[None], near])[None]  # (1, 1+N, 8, 2)
+        ids = np.array([t.id for t in tracks], int)[keep]
         mask = np.ones(obs.shape[:2], bool)
         goals = None
         if self.predictor.uses_goals:
@@ -103,21 +112,31 @@ class SocialPlanner:
             goals[0, 0] = self.robot_subgoal(here, goal)
         k = c.num_samples if self.predictor.stochastic else 1
         extra = {}
-        if getattr(self.predictor, "uses_groups", False) and c.robot_joins_groups:
-            extra["same_group"] = self.groups_with_robot(obs, goal)[None]
-        samples = self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng, **extra)
-        path = np.asarray(samples)[:, 0, 0].mean(axis=0)  # the robot's mean predicted path
-        return Waypoint(self._along(np.concatenate([here[None], path]), c.waypoint_distance), "predictor", path)
+        flags = None
+        if getattr(self.predictor, "uses_groups", False):
+            flags = self.group_flags(obs, goal, None if track_groups is None else np.asarray(track_groups)[keep])
+            extra["same_group"] = flags[None]
+        samples = np.asarray(self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng, **extra))
+        scene_paths = samples[:, 0].mean(axis=0)  # (N, pred_len, 2) mean over samples
+        path = scene_paths[0]  # the robot's
+        return Waypoint(self._along(np.concatenate([here[None], path]), c.waypoint_distance), "predictor", path,
+                        ids, scene_paths, flags)
 
-    def groups_with_robot(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    def group_flags(self, obs: np.ndarray, goal: np.ndarray, pedestrian_groups: np.ndarray | None = None) -> np.ndarray:
         """I_ij (N, N) for one scene with the robot as agent 0: the classifier's groups among
-        the pedestrians, and the robot a member of the group of every pedestrian near it who
-        walks its way."""
+        the pedestrians (or the given labels), and, with ``robot_joins_groups``, the robot a
+        member of the group of every pedestrian near it who walks its way."""
+        from groupnav.groups.api import same_group_matrix
         from groupnav.predict.neural import same_group_flags
 
         c = self.config
         scene = obs[0]  # (N, 8, 2)
-        flags = same_group_flags(obs, np.ones(obs.shape[:2], bool))[0]
+        if pedestrian_groups is None:
+            flags = same_group_flags(obs, np.ones(obs.shape[:2], bool))[0]
+        else:
+            flags = same_group_matrix(np.concatenate([[-1], pedestrian_groups])).astype(bool)
+        if not c.robot_joins_groups:
+            return flags
         here = scene[0, -1]
         to_goal = np.arctan2(goal[1] - here[1], goal[0] - here[0])
         step = scene[1:, -1] - scene[1:, -2]

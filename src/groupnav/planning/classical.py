@@ -1,0 +1,29 @@
+"""Classical crowd-navigation robots that command velocities themselves (no waypoint, no
+local planner): the baselines the paper's system is compared against.
+
+A controller is built once per episode by ``CONTROLLERS[name](prior_map, limits, dt)`` and
+asked for a command every simulator step with what the robot knows: its pose estimate,
+its odometry (v, ω), the goal, the confirmed tracks and the scan.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Protocol
+
+import numpy as np
+
+from groupnav.perception.types import PriorMap, Scan, Track
+from groupnav.sim.robot import Command, RobotLimits
+
+
+class Controller(Protocol):
+    def command(self, t: float, pose: np.ndarray, odometry: tuple[float, float], goal: np.ndarray,
+                tracks: list[Track], scan: Scan) -> Command:
+        """The command for the next ``dt`` s; ``pose`` (x, y, yaw) and ``goal`` in the map frame."""
+        ...
+
+
+ControllerFactory = Callable[[PriorMap, RobotLimits, float], Controller]
+
+# name → factory(prior_map, limits, dt)
+CONTROLLERS: dict[str, ControllerFactory] = {}
