@@ -97,3 +97,20 @@ def test_unseen_track_moves_with_its_seen_companion():
     with_companion, alone = run(1.5), run(None)
     assert with_companion.velocity[1] > 0.4
     assert abs(alone.velocity[1]) < 0.05  # without the companion rule it keeps going straight
+
+
+def test_histories_are_finite_in_a_crowd_from_the_first_scans():
+    # regression: a stamp at a track's birth rounded to just before its first logged sample
+    # and interpolated with the NaN before it, which made every prediction of the scene NaN
+    from groupnav.perception.pipeline import Perception
+    from groupnav.sim.robot import Command
+    from groupnav.sim.scenario import load_scenario
+    from groupnav.sim.world import World
+
+    world = World(load_scenario("paper-6groups"), seed=1001)
+    perception = Perception(world.prior_map())
+    for _ in range(30):
+        tracks = perception.step(world.scan())
+        assert all(np.isfinite(t.history).all() for t in tracks)
+        world.step(Command(0.0, 0.0))
+    assert len(tracks) >= 10

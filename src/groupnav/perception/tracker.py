@@ -280,7 +280,11 @@ class Tracker:
         ok = np.isfinite(t0) & (t1 > t0)
         w[ok] = np.minimum(np.maximum((tau[ok] - t0[ok]) / (t1[ok] - t0[ok]), 0.0), 1.0)
         log = self.log_p[rows]
-        hist = log[:, j] + (log[:, j + 1] - log[:, j]) * w[None, :, None]
+        # a stamp at the track's birth can round to just before its first logged sample,
+        # whose predecessor predates the track (NaN): take the first sample alone there
+        early, late = log[:, j], log[:, j + 1]
+        early = np.where(np.isnan(early), late, early)
+        hist = early + (late - early) * w[None, :, None]
         age = tau[None, :] - self.born[rows, None]
         before = age < -1e-9
         back = self.first[rows, None, :] + self.x[rows, None, 2:] * age[..., None]
