@@ -11,11 +11,13 @@ prints the metrics table.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import time
 from pathlib import Path
 
 from groupnav.errors import GroupnavError
+from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
@@ -27,16 +29,20 @@ SHOWN = ("success", "time_to_goal", "collisions", "min_gap", "intimate_time_frac
 
 
 def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple[str, ...],
-             progress: bool = True) -> dict:
+             progress: bool = True, mcap: str | Path | None = None) -> dict:
+    """``mcap``: also record every planner's episode into this MCAP file, topics under
+    ``/<planner>`` (docs/integrations.md)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenario = load_scenario(scenario_name)
     results = {}
-    for planner in planners:
-        t0 = time.perf_counter()
-        results[planner] = run_episode(scenario, seed, NavConfig(planner=planner))
-        if progress:
-            print(f"  {planner}: episode simulated in {time.perf_counter() - t0:.1f} s")
+    with McapRecorder(mcap, scenario.segments()) if mcap else contextlib.nullcontext() as recorder:
+        for planner in planners:
+            t0 = time.perf_counter()
+            hook = None if recorder is None else recorder.hook(f"/{planner}")
+            results[planner] = run_episode(scenario, seed, NavConfig(planner=planner), on_step=hook)
+            if progress:
+                print(f"  {planner}: episode simulated in {time.perf_counter() - t0:.1f} s")
     files = [plot_trajectories({p: r.trace for p, r in results.items()}, out / "trajectories.png",
                                scenario.segments(), f"{scenario.name}, seed {seed}")]
     shown = planners[-1]
@@ -46,7 +52,7 @@ def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple
     table = markdown_table(["metric", *planners], [[k, *(_fmt(metrics[p][k]) for p in planners)] for k in SHOWN])
     (out / "metrics.md").write_text(f"# {scenario.name}, seed {seed}\n\n{table}\n")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    files += [out / "metrics.md", out / "metrics.json"]
+    files += [out / "metrics.md", out / "metrics.json"] + ([] if recorder is None else [recorder.path])
     return {"out_dir": str(out), "files": [str(f) for f in files], "metrics": metrics, "table": table}
 
 
@@ -67,7 +73,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         raise GroupnavError(f"unknown planner(s) {', '.join(unknown)}; valid: {', '.join(PLANNERS)}")
     if not args.json:
         print(f"groupnav demo: {args.scenario}, seed {args.seed}, planners {', '.join(planners)}")
-    result = run_demo(args.out, args.scenario, args.seed, planners, progress=not args.json)
+    result = run_demo(args.out, args.scenario, args.seed, planners, progress=not args.json, mcap=args.mcap)
     if args.json:
         print_json({k: v for k, v in result.items() if k != "table"})
     else:
@@ -83,5 +89,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", default="paper-6groups", help="built-in name or TOML file")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--planners", default=",".join(DEMO_PLANNERS), help="comma-separated, compared in one figure")
+    p.add_argument("--mcap", metavar="FILE", help="also record every planner's episode for Foxglove, topics under "
+                   "/<planner> (needs groupnav[foxglove])")
     p.add_argument("--json", action="store_true", help="print the files and metrics as JSON")
     p.set_defaults(func=_cmd_demo)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 
 from groupnav.errors import GroupnavError
+from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import run_experiment
-from groupnav.nav.loop import PLANNERS
+from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
 
@@ -24,8 +25,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.episodes < 1 or args.workers < 1:
         raise GroupnavError("--episodes and --workers must be >= 1")
     scenario = load_scenario(args.scenario)
+    if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
+        with McapRecorder(args.mcap, scenario.segments()) as recorder:
+            run_episode(scenario, args.seed, NavConfig(planner=args.planner, counterfactual=False), on_step=recorder)
     summary = run_experiment(scenario, args.planner, args.episodes, args.seed, args.workers, args.out,
                              progress=not args.json)
+    if args.mcap:
+        summary["mcap"] = {"file": args.mcap, "seed": args.seed}
     if args.json:
         print_json(summary)
         return 0
@@ -34,6 +40,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(markdown_table(["metric", "value"], [[k, _fmt(v)] for k, v in summary["metrics"].items()]))
     if args.out:
         print(f"per-episode records and summary in {args.out}")
+    if args.mcap:
+        print(f"episode of seed {args.seed} recorded in {args.mcap} (Foxglove)")
     return 0
 
 
@@ -47,5 +55,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
     run.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib)")
     run.add_argument("--out", help="folder for per-episode JSONL and the summary")
+    run.add_argument("--mcap", metavar="FILE", help="also record the first seed's episode for Foxglove "
+                     "(needs groupnav[foxglove])")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.set_defaults(func=_cmd_run)
