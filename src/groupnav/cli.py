@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "groupnav.sim.cli",
     "groupnav.nav.cli",
     "groupnav.demo",
+    "groupnav.integrations.cli",
     "groupnav.bench.cli",
 )
 
