@@ -118,7 +118,8 @@ def _line(xy: np.ndarray, rgb: tuple[float, float, float], thickness: float, lis
             "points": _points(xy), "color": _color(rgb), "colors": [], "indices": []}
 
 
-def _ball(x: float, y: float, size: float, rgb: tuple[float, float, float], alpha: float = 1.0) -> dict:
+def _shape(x: float, y: float, size: float, rgb: tuple[float, float, float], alpha: float = 1.0) -> dict:
+    """A sphere or cube primitive (they share their fields) of edge or diameter ``size``."""
     return {"pose": _pose(x, y), "size": {"x": size, "y": size, "z": size}, "color": _color(rgb, alpha)}
 
 
@@ -215,15 +216,15 @@ class McapRecorder:
         groups = plan_groups(record.social_plan)
         self._write(f"{prefix}/tracks", "foxglove.SceneUpdate", t, _scene(t, [
             _entity(t, f"track {tr.id}",
-                    spheres=[_ball(tr.position[0], tr.position[1], 0.5, _group_color(groups.get(tr.id)), 0.8)],
+                    spheres=[_shape(tr.position[0], tr.position[1], 0.5, _group_color(groups.get(tr.id)), 0.8)],
                     texts=[{"pose": _pose(tr.position[0], tr.position[1]), "billboard": True, "font_size": 14.0,
                             "scale_invariant": True, "color": _color(_WHITE),
                             "text": f"{tr.id}" + (f" g{groups[tr.id]}" if tr.id in groups else "")}])
             for tr in record.tracks]))
         self._record_prediction(record, prefix, groups)
-        plan = [_entity(t, "goal", cubes=[_ball(*record.goal, 0.4, (0.9, 0.2, 0.2))])]
+        plan = [_entity(t, "goal", cubes=[_shape(*record.goal, 0.4, (0.9, 0.2, 0.2))])]
         if np.isfinite(record.waypoint).all():
-            plan.append(_entity(t, "waypoint", spheres=[_ball(*record.waypoint, 0.3, (0.2, 0.9, 0.2))]))
+            plan.append(_entity(t, "waypoint", spheres=[_shape(*record.waypoint, 0.3, (0.2, 0.9, 0.2))]))
         if record.local_path is not None and len(record.local_path) > 1:
             plan.append(_entity(t, "local path", lines=[_line(record.local_path, (0.2, 0.9, 0.2), 0.04)]))
         self._write(f"{prefix}/plan", "foxglove.SceneUpdate", t, _scene(t, plan))
