@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groupnav.errors import GroupnavError
 from groupnav.perception.types import Track
 from groupnav.predict.base import Predictor, constant_velocity_goal
 from groupnav.predict.navigan import MIN_HEADING_STEP
@@ -99,6 +100,10 @@ class SocialPlanner:
         goal = np.asarray(goal, float)
         here = robot_history[-1]
         histories = np.stack([t.history for t in tracks]) if tracks else np.zeros((0, HISTORY, 2))
+        if not np.isfinite(histories).all() or not np.isfinite(robot_history).all():
+            bad = [t.id for t, h in zip(tracks, histories) if not np.isfinite(h).all()]
+            raise GroupnavError(f"non-finite history for track(s) {bad or 'robot'} at t = {stamp:.2f} s: "
+                                "one NaN would spread to the whole scene's prediction")
         keep = np.linalg.norm(histories[:, -1] - here, axis=1) <= c.interaction_radius
         near = histories[keep]
         if not len(near) or np.linalg.norm(goal - here) <= c.waypoint_distance:
