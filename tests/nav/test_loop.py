@@ -78,3 +78,23 @@ def test_step_hook_sees_every_step_and_the_social_plan():
     assert len(seen) == len(result.waypoints) - (1 if result.metrics["success"] else 0)
     planned = [r.social_plan for r in seen if r.social_plan is not None and r.social_plan.source == "predictor"]
     assert planned and planned[-1].scene_paths.shape[0] == planned[-1].same_group.shape[0]
+
+
+def test_nav_table_runs_resumes_and_writes_the_report(tmp_path, capsys):
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text(
+        'name = "tiny"\nduration = 2.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
+        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
+        '[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n'
+    )
+    args = ["nav", "table", "--episodes", "1", "--planners", "direct,cv", "--scenarios", str(scenario),
+            "--out", str(tmp_path / "runs"), "--doc", str(tmp_path / "nav.md"), "--json"]
+    assert main(args) == 0
+    first = json.loads(capsys.readouterr().out)["results"]["tiny"]
+    summary = tmp_path / "runs" / "tiny_cv_summary.json"
+    stamp = summary.stat().st_mtime_ns
+    assert main(args) == 0  # complete summaries are reused, not rerun
+    assert summary.stat().st_mtime_ns == stamp
+    assert json.loads(capsys.readouterr().out)["results"]["tiny"] == first
+    report = (tmp_path / "nav.md").read_text()
+    assert "## tiny" in report and "| cv (1, 0) |" in report and "collisions ÷" in report

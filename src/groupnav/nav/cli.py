@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+import sys
+from pathlib import Path
+
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import run_experiment
@@ -45,6 +48,37 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planner_list(text: str) -> list[str]:
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    unknown = [p for p in names if p not in PLANNERS]
+    if unknown or not names:
+        raise GroupnavError(f"unknown planner(s) {', '.join(unknown) or '(none given)'}; valid: {', '.join(PLANNERS)}")
+    return names
+
+
+def _cmd_table(args: argparse.Namespace) -> int:
+    from groupnav.nav.table import render, sweep
+
+    if args.episodes < 1 or args.workers < 1:
+        raise GroupnavError("--episodes and --workers must be >= 1")
+    planners = _planner_list(args.planners)
+    scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+    results = sweep(planners, scenarios, args.episodes, args.seed, args.workers, Path(args.out),
+                    progress=not args.json)
+    command = "groupnav nav table " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else "groupnav nav table"
+    text = render(results, command.strip())
+    if args.doc:
+        Path(args.doc).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.doc).write_text(text + "\n")
+    if args.json:
+        print_json({"results": results, "doc": args.doc})
+    else:
+        print(text)
+        if args.doc:
+            print(f"written to {args.doc}")
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     nav = subparsers.add_parser("nav", help="navigation experiments in the crowd simulator")
     sub = nav.add_subparsers(dest="nav_command", metavar="SUBCOMMAND", required=True)
@@ -59,3 +93,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "(needs groupnav[foxglove])")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.set_defaults(func=_cmd_run)
+
+    from groupnav.nav.table import TABLE_SCENARIOS
+
+    table = sub.add_parser("table", help="every planner on the paper's scenes, written as a markdown report")
+    table.add_argument("--episodes", type=int, default=200, help="per planner and scenario (default 200)")
+    table.add_argument("--planners", default=",".join(PLANNERS), help="comma-separated (default: all)")
+    table.add_argument("--scenarios", default=",".join(TABLE_SCENARIOS), help="comma-separated")
+    table.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    table.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib)")
+    table.add_argument("--out", default="runs/nav_table", help="summaries kept here; complete ones are reused")
+    table.add_argument("--doc", default="docs/results/navigation.md", help="markdown report ('' for none)")
+    table.add_argument("--json", action="store_true", help="print the summaries as JSON")
+    table.set_defaults(func=_cmd_table)

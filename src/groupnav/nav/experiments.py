@@ -65,6 +65,7 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
         "scenario": scenario.name,
         "planner": planner,
         "episodes": episodes,
+        "seed": seed,
         "failed_episodes": sum(r["status"] != "ok" for r in records),
         "metrics": summarise(records),
     }
