@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from groupnav.data.splits import SPLITS, load_split
 from groupnav.data.windows import WindowConfig
-from groupnav.errors import MissingWeights
+from groupnav.errors import GroupnavError, MissingWeights
 from groupnav.eval.prediction import average_over_splits, evaluate_predictor
 from groupnav.predict.registry import build_predictor
 
@@ -27,9 +27,25 @@ REFERENCE_ROWS_8: list[tuple[str, dict[str, tuple[float, float]]]] = [
     ("SGAN 20V-20, paper", {"eth": (0.61, 1.22), "hotel": (0.48, 0.95), "univ": (0.36, 0.75), "zara1": (0.21, 0.42), "zara2": (0.27, 0.54), "avg": (0.39, 0.78)}),
     ("SGAN 20V-20, released models", {"eth": (0.58, 1.14), "hotel": (0.36, 0.71), "univ": (0.34, 0.70), "zara1": (0.21, 0.41), "zara2": (0.21, 0.43), "avg": (0.34, 0.68)}),
     ("SGAN 20V-20, released models, per-ped min", {"eth": (0.49, 0.95), "hotel": (0.27, 0.53), "univ": (0.17, 0.31), "zara1": (0.13, 0.23), "zara2": (0.13, 0.24), "avg": (0.24, 0.45)}),
-    ("Navi-GAN (Group-Navi paper)", {"avg": (0.62, 1.02)}),
+    ("Navi-GAN (Group-Navi paper)", {"eth": (0.95, 1.64), "hotel": (0.43, 0.74), "univ": (0.85, 1.36), "zara1": (0.40, 0.66), "zara2": (0.47, 0.72), "avg": (0.62, 1.02)}),
     ("Group-Navi GAN (paper; oracle goal)", {"eth": (1.33, 1.98), "hotel": (0.39, 0.93), "univ": (0.29, 0.68), "zara1": (0.21, 0.40), "zara2": (0.30, 0.85), "avg": (0.50, 0.96)}),
 ]
+
+# The paper's "group percentage" column, and the labelled sequence behind each split's test scene
+PAPER_GROUP_PERCENT = {"eth": 18, "hotel": 19, "univ": 73, "zara1": 70, "zara2": 69, "avg": 50}
+SPLIT_SEQUENCE = {"eth": "eth", "hotel": "hotel", "univ": "students03", "zara1": "zara01", "zara2": "zara02"}
+
+
+def group_percentages(data_dir: str | os.PathLike | None = None) -> dict[str, float]:
+    """Share (%) of the pedestrians labelled as walking in a group in each split's test
+    sequence (``groupnav groups stats``), and their mean."""
+    from groupnav.data.paths import data_subdir
+    from groupnav.groups.data import load_sequences
+
+    sequences = load_sequences(data_subdir("groups", data_dir))
+    pct = {split: 100.0 * sequences[seq].labelled_fraction() for split, seq in SPLIT_SEQUENCE.items()}
+    pct["avg"] = float(np.mean(list(pct.values())))
+    return pct
 
 
 def evaluate_split(
@@ -110,8 +126,14 @@ def build_table(
                 "splits": {s: ({"ade": figures[s][0], "fde": figures[s][1]} if s in figures else None) for s in SPLITS},
                 "avg": {"ade": figures["avg"][0], "fde": figures["avg"][1]},
             })
+    try:
+        groups = group_percentages(data_dir)
+    except GroupnavError as exc:  # the group annotations are a separate download
+        groups = None
+        missing.append(f"group percentages: {exc}")
     return {"obs_len": config.obs_len, "pred_len": config.pred_len, "samples": num_samples, "seed": seed,
-            "rows": rows, "reference": reference, "missing": missing}
+            "rows": rows, "reference": reference, "group_percent": groups,
+            "paper_group_percent": PAPER_GROUP_PERCENT, "missing": missing}
 
 
 def _cell(figure: dict | None) -> str:
@@ -130,6 +152,11 @@ def table_markdown(table: dict) -> str:
     for row in table["reference"]:
         cells = [_cell(row["splits"][s]) for s in SPLITS] + [_cell(row["avg"])]
         lines.append("| " + " | ".join(["reference", row["model"], "published", *cells]) + " |")
+    for source, label, pct in (("**ours**", "group % (labelled, `groups stats`)", table.get("group_percent")),
+                               ("reference", "group % (Group-Navi paper)", table.get("paper_group_percent"))):
+        if pct:
+            cells = [f"{pct[s]:.0f} %" for s in (*SPLITS, "avg")]
+            lines.append("| " + " | ".join([source, label, "pedestrians in groups", *cells]) + " |")
     title = (
         f"ADE / FDE in metres, {table['obs_len']} → {table['pred_len']} steps of 0.4 s, "
         f"seed {table['seed']}. **ours** = measured by `groupnav predict table`; "
