@@ -42,3 +42,21 @@ def test_shape_check_and_average():
         error_sums(np.zeros((1, 2, 2, 2)), np.zeros((1, 2, 2, 2)), np.ones((1, 2), bool))
     per_split = {"a": {"k1": {"ade": 1.0, "fde": 2.0}}, "b": {"k1": {"ade": 3.0, "fde": 4.0}}}
     assert average_over_splits(per_split) == {"k1": {"ade": 2.0, "fde": 3.0}}
+
+
+def test_destination_goal_is_the_end_of_the_whole_track(tmp_path):
+    import numpy as np
+
+    from groupnav.data.windows import WindowConfig, load_windows
+    from groupnav.eval.prediction import goals_for
+
+    # pedestrian 1 walks 40 frames along x; pedestrian 2 stands at (0, 5) for 20 frames
+    lines = [f"{10 * f} 1 {0.1 * f} 0.0" for f in range(40)] + [f"{10 * f} 2 0.0 5.0" for f in range(20)]
+    path = tmp_path / "scene.txt"
+    path.write_text("\n".join(lines) + "\n")
+    windows = load_windows([path], WindowConfig(obs_len=4, pred_len=4, min_peds=1))
+    goals = goals_for(windows, "destination")
+    ids = windows.ped_ids[windows.mask]
+    np.testing.assert_allclose(goals[windows.mask][ids == 1], [[3.9, 0.0]] * int((ids == 1).sum()))
+    np.testing.assert_allclose(goals[windows.mask][ids == 2], [[0.0, 5.0]] * int((ids == 2).sum()))
+    assert (goals[~windows.mask] == 0).all()

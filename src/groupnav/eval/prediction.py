@@ -78,12 +78,31 @@ def average_over_splits(per_split: dict[str, dict[str, dict[str, float]]]) -> di
     }
 
 
-GOAL_MODES = ("none", "oracle", "cv")
+GOAL_MODES = ("none", "oracle", "cv", "destination")
+
+
+def destination_goals(windows) -> np.ndarray:
+    """Each pedestrian's last position in its file (W, N, 2): where it was walking to, the
+    counterpart of a robot's navigation goal, usually beyond the prediction horizon."""
+    from groupnav.data.trajectories import read_trajectory_file
+
+    goals = np.zeros((*windows.mask.shape, 2))
+    for f, path in enumerate(windows.files):  # a handful of files; vectorised within each
+        rows = read_trajectory_file(path).rows
+        rows = rows[np.lexsort((rows[:, 0], rows[:, 1]))]  # by id, then frame
+        last = np.append(rows[1:, 1] != rows[:-1, 1], True)
+        ids, final = rows[last, 1], rows[last, 2:4]
+        here = windows.file_index == f
+        slots = here[:, None] & windows.mask
+        goals[slots] = final[np.searchsorted(ids, windows.ped_ids[slots])]
+    return goals
 
 
 def goals_for(windows, goal_mode: str) -> "np.ndarray | None":
     """Goals per agent: ``oracle`` = the true final position (the paper's protocol, an
-    oracle), ``cv`` = constant-velocity extrapolation to the horizon (honest)."""
+    oracle), ``cv`` = constant-velocity extrapolation to the horizon (honest),
+    ``destination`` = the last position of the pedestrian's whole track (a training goal
+    that, like a robot's, says where to go but not where to be at the horizon)."""
     from groupnav.predict.base import constant_velocity_goal
 
     if goal_mode == "none":
@@ -92,6 +111,8 @@ def goals_for(windows, goal_mode: str) -> "np.ndarray | None":
         return windows.future[:, :, -1, :]
     if goal_mode == "cv":
         return constant_velocity_goal(windows.obs, windows.config.pred_len)
+    if goal_mode == "destination":
+        return destination_goals(windows)
     raise ValueError(f"unknown goal mode {goal_mode!r}; valid: {', '.join(GOAL_MODES)}")
 
 

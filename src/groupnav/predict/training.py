@@ -33,6 +33,10 @@ from groupnav.predict.neural import GeneratorPredictor, build_networks, data_pro
 from groupnav.predict.sgan import integrate
 
 
+# train_goal → the evaluation goal mode giving the same goals
+TRAIN_GOALS = {"final": "oracle", "cv": "cv", "destination": "destination"}
+
+
 @dataclass
 class TrainConfig:
     """Training settings; defaults reproduce the released Social GAN 20V recipe (design.md §4)."""
@@ -58,7 +62,9 @@ class TrainConfig:
     device: str = "auto"  # auto: CUDA when present
     threads: int = 0  # torch CPU threads (0: torch's default)
     max_minutes: float = 0.0  # wall-clock budget (0: none); the run stops cleanly and can resume
-    train_goal: str = "final"  # goal-conditioned models: "final" (true final position) or "cv" (extrapolated)
+    # goal-conditioned models: "final" (true final position), "cv" (extrapolated) or
+    # "destination" (the end of the pedestrian's whole track, as a robot's goal)
+    train_goal: str = "final"
     model_overrides: dict = field(default_factory=dict)  # architecture keys (SGANConfig)
 
     def __post_init__(self) -> None:
@@ -66,8 +72,8 @@ class TrainConfig:
         head, _, tail = self.select_metric.rpartition("_")
         if head not in reductions or tail not in ("ade", "fde"):
             raise GroupnavError(f"select_metric must be <k1|scene_min|per_ped>_<ade|fde>, got {self.select_metric!r}")
-        if self.train_goal not in ("final", "cv"):
-            raise GroupnavError(f"train_goal must be 'final' or 'cv', got {self.train_goal!r}")
+        if self.train_goal not in TRAIN_GOALS:
+            raise GroupnavError(f"train_goal must be one of {', '.join(TRAIN_GOALS)}, got {self.train_goal!r}")
         for name in ("batch_size", "epochs", "best_k", "eval_every", "d_steps", "val_samples"):
             if getattr(self, name) < 1:
                 raise GroupnavError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -227,7 +233,7 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
     protocol = data_protocol(config.split, config.obs_len, config.pred_len)
 
     uses_goals = getattr(generator, "uses_goals", False)
-    goal_mode = {"final": "oracle", "cv": "cv"}[config.train_goal] if uses_goals else "none"
+    goal_mode = TRAIN_GOALS[config.train_goal] if uses_goals else "none"
     train_goals = goals_for(train_set, goal_mode)
     same_group = windows_same_group(train_set) if getattr(arch, "pooling", "") == "group" else None
 
