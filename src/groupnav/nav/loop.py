@@ -54,6 +54,7 @@ PLANNERS: dict[str, PlannerSpec] = {
 class NavConfig:
     planner: str = "direct"
     predictor_split: str = "univ"  # whose shipped weights the robot uses (UNIV: most groups)
+    predictor_checkpoint: str | None = None  # a trained checkpoint instead of the shipped weights
     social: SocialPlannerConfig = SocialPlannerConfig()
     counterfactual: bool = True  # also simulate the episode without the robot (disturbance)
     stop_at_goal: bool = True
@@ -172,7 +173,8 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
         controller = CONTROLLERS[spec.controller](world.prior_map(), world.robot.limits, world.dt)
     social = None
     if spec.predictor is not None:
-        social = SocialPlanner(build_predictor(spec.predictor, config.predictor_split), config.social, seed=seed)
+        predictor = build_predictor(spec.predictor, config.predictor_split, config.predictor_checkpoint)
+        social = SocialPlanner(predictor, config.social, seed=seed)
     history = RobotHistory()
     waypoint, social_plan = goal, None
     next_plan = 0.0

@@ -28,7 +28,10 @@ class SocialPlannerConfig:
 
     waypoint_distance: float = 2.5  # m along the predicted robot path (2–3 m suits the local planner)
     interaction_radius: float = 20.0  # m; nobody nearer → head for the goal
-    goal_lookahead_speed: float = 1.0  # m/s: the robot's goal for the predictor lies this × horizon ahead
+    # m: the robot's goal for the predictor lies at most this far along the line to the goal.
+    # Models trained on the final position of the horizon expect goals 1 m/s × 3.2 s ahead;
+    # models trained on destinations (train_goal = "destination") expect them further.
+    goal_reach: float = 3.2
     num_samples: int = 10  # predicted robot paths averaged into the plan
     period: float = STEP  # s, 2.5 Hz
     # Group pooling hears others only through I_ij, and the pedestrian-trained classifier
@@ -86,7 +89,7 @@ class SocialPlanner:
     def robot_subgoal(self, position: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The navigation goal, brought within the prediction horizon's reach: predictors are
         trained with goals a few metres ahead, not 20 m away."""
-        reach = self.config.goal_lookahead_speed * STEP * self.pred_len
+        reach = self.config.goal_reach
         offset = goal - position
         dist = float(np.linalg.norm(offset))
         return goal if dist <= reach else position + offset * (reach / dist)
@@ -113,7 +116,8 @@ class SocialPlanner:
         mask = np.ones(obs.shape[:2], bool)
         goals = None
         if self.predictor.uses_goals:
-            goals = constant_velocity_goal(obs, self.pred_len)
+            # pedestrians' goals: as far along their velocity as a 1 m/s walker gets in goal_reach
+            goals = constant_velocity_goal(obs, max(self.pred_len, round(c.goal_reach / STEP)))
             goals[0, 0] = self.robot_subgoal(here, goal)
         k = c.num_samples if self.predictor.stochastic else 1
         extra = {}
