@@ -1,4 +1,6 @@
-"""Group-classifier speed: pair probabilities for 50 tracks (1225 pairs) of 8 samples, one thread."""
+"""Group-classifier speed: pair probabilities for 50 tracks (1225 pairs) of 8 samples, one thread;
+and the same-group matrix of one robot scene of 31 agents, batched API against the one-scene
+fast path (``groupnav.groups.fast``)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,8 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from groupnav.groups.api import detect_groups, predict_proba
+from groupnav.groups.api import detect_groups, predict_proba, same_group_matrix
+from groupnav.groups.fast import scene_same_group
 from groupnav.groups.model import default_model
 
 N_TRACKS = 50
@@ -62,5 +65,10 @@ def run() -> dict:
         figures["batch_64x20_predict_proba_median_s"] = _median_seconds(
             lambda: predict_proba(batch, model=model), repeats=20
         )
+        scene = synthetic_scene(rng, 31)
+        figures["one_scene_31_same_group_median_s"] = {
+            "batched": _median_seconds(lambda: same_group_matrix(detect_groups(scene, model=model))),
+            "fast": _median_seconds(lambda: scene_same_group(scene, model=model)),
+        }
     figures["target_s"] = 0.002
     return figures

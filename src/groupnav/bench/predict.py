@@ -1,11 +1,18 @@
 """Predictor benchmark: training iterations per second at batch 64 (sgan, sgan-p) and
-inference latency for 1 + {5, 10, 30} agents on one thread, K = 1 and K = 20.
+one-scene inference latency, reference torch path against the fast path, for 1 + {5,
+10, 30} agents on one thread, K = 1 and K = 20.
 
-Latency is the median of the full ``Predictor.predict`` call (numpy in, numpy out,
-batching included), with the constant-velocity baseline timed the same way in
-the same process as the reference. Training uses synthetic batches shaped like
-ETH/UCY training batches (64 windows of 12 agents) so no data is needed; the
-step is ``groupnav.predict.training.train_step``, the one training uses.
+Latency is the median of the full ``Predictor.predict`` call (numpy in, numpy out),
+the two paths timed alternately in the same loop so that a change of machine load
+hits both; the speedup is the ratio of the medians. For group-navigan the call
+includes the group mask: the reference path computes it with the batched classifier
+(``detect_groups``), the fast path with ``groupnav.groups.fast``. The scenes are
+walkers in a 20 m × 20 m square, half in pairs or triples (``bench.groups``); for
+group-navigan a crowd of 31 within about 2 m, every pair inside the classifier's
+5 m gate, is the worst case of the mask. ``max_abs_diff_m`` is the largest
+difference between the two paths' predicted positions for the same rng. Training
+uses synthetic batches shaped like ETH/UCY training batches (64 windows of 12
+agents) so no data is needed; the step is ``groupnav.predict.training.train_step``.
 """
 
 from __future__ import annotations
@@ -14,34 +21,76 @@ import time
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
+from groupnav.bench.groups import synthetic_scene
+from groupnav.groups.api import detect_groups, same_group_matrix
+from groupnav.predict.base import constant_velocity_goal
 from groupnav.predict.baselines import ConstantVelocityPredictor
 from groupnav.predict.batching import make_batch
 from groupnav.predict.neural import GeneratorPredictor, build_networks, model_config
 from groupnav.predict.training import TrainConfig, train_step
 
 AGENTS = (5, 10, 30)
+MODELS = ("sgan", "sgan-p", "navigan", "group-navigan")
+TARGETS_MS = {("sgan-p", 30, 1): 1.0, ("group-navigan", 30, 1): 2.0}  # fast path, wall, median
+REPEATS = {1: 200, 20: 60}
 
 
-def _median_s(fn, repeats: int) -> tuple[float, float]:
-    """Median wall time and median CPU time of this thread, in seconds.
-
-    On a loaded machine wall time includes waiting for a core; the thread's CPU
-    time does not, so both are reported.
-    """
+def _timed(fn) -> tuple[float, float]:
+    """Wall time and this thread's CPU time of one call: on a loaded machine wall time
+    includes waiting for a core, CPU time does not, so both are reported."""
+    t0, c0 = time.perf_counter(), time.thread_time()
     fn()
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.thread_time()
-        fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.thread_time() - c0)
-    return float(np.median(wall)), float(np.median(cpu))
+    return time.perf_counter() - t0, time.thread_time() - c0
 
 
-def _scene(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    obs = np.cumsum(rng.normal(0, 0.3, size=(1, n, 8, 2)), axis=2)
-    return obs, np.ones((1, n), bool)
+def _compare(reference, fast, repeats: int) -> dict:
+    """Medians (ms) of the two calls timed alternately, and their ratio."""
+    reference(), fast()
+    times = np.array([[_timed(reference), _timed(fast)] for _ in range(repeats)])  # (R, path, wall|cpu)
+    med = 1e3 * np.median(times, axis=0)
+    return {
+        "reference_ms": {"wall": float(med[0, 0]), "cpu": float(med[0, 1])},
+        "fast_ms": {"wall": float(med[1, 0]), "cpu": float(med[1, 1])},
+        "speedup_wall": float(med[0, 0] / med[1, 0]),
+        "speedup_cpu": float(med[0, 1] / med[1, 1]),
+    }
+
+
+def _scene(n: int, crowded: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(1, n, 8, 2) observation, mask and constant-velocity goals of one scene (seeded by n)."""
+    rng = np.random.default_rng(n)
+    obs = np.cumsum(rng.normal(0, 0.3, size=(n, 8, 2)), axis=1) if crowded else synthetic_scene(rng, n)
+    return obs[None], np.ones((1, n), bool), constant_velocity_goal(obs[None], 8)
+
+
+def _batched_flags(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """I_ij as the batched classifier computes it (the reference path's group mask)."""
+    return same_group_matrix(detect_groups(obs, mask)).astype(bool)
+
+
+def _inference(model: str, n: int, k: int, crowded: bool = False) -> dict:
+    torch.manual_seed(0)
+    generator = build_networks(model_config(model))[0]
+    reference, fast = GeneratorPredictor(model, generator), GeneratorPredictor(model, generator, fast=True)
+    obs, mask, goals = _scene(1 + n, crowded)
+    groups = reference.uses_groups
+
+    def run_reference() -> np.ndarray:
+        flags = _batched_flags(obs, mask) if groups else None
+        return reference.predict(obs, mask, 8, k, goals=goals, rng=np.random.default_rng(0), same_group=flags)
+
+    def run_fast() -> np.ndarray:
+        return fast.predict(obs, mask, 8, k, goals=goals, rng=np.random.default_rng(0))
+
+    entry = _compare(run_reference, run_fast, REPEATS[k])
+    entry["max_abs_diff_m"] = float(np.abs(run_reference() - run_fast()).max())
+    target = TARGETS_MS.get((model, n, k))
+    if target is not None and not crowded:
+        entry["target_ms"] = target
+        entry["target_met_wall"] = bool(entry["fast_ms"]["wall"] <= target)
+    return entry
 
 
 def _train_iterations_per_s(model: str, iterations: int = 5) -> float:
@@ -64,22 +113,21 @@ def run() -> dict:
     results: dict = {"training_iterations_per_s_batch64": {}, "inference_median_ms_1_thread": {}}
     for model in ("sgan", "sgan-p"):
         results["training_iterations_per_s_batch64"][model] = _train_iterations_per_s(model)
+    inference = results["inference_median_ms_1_thread"]
     torch.set_num_threads(1)
     try:
-        rng = np.random.default_rng(0)
-        cv = ConstantVelocityPredictor()
-        for model in ("sgan", "sgan-p"):
-            torch.manual_seed(0)
-            predictor = GeneratorPredictor(model, build_networks(model_config(model))[0])
-            entry = results["inference_median_ms_1_thread"].setdefault(model, {})
-            for n in AGENTS:
-                obs, mask = _scene(1 + n, rng)
-                for k in (1, 20):
-                    wall, cpu = _median_s(lambda: predictor.predict(obs, mask, 8, k, rng=np.random.default_rng(0)), 200)
-                    entry[f"1+{n}_agents_k{k}"] = {"wall_ms": 1e3 * wall, "cpu_ms": 1e3 * cpu}
-        obs, mask = _scene(31, rng)
-        wall, cpu = _median_s(lambda: cv.predict(obs, mask, 8, 1), 200)
-        results["inference_median_ms_1_thread"]["cv_reference_1+30_agents"] = {"wall_ms": 1e3 * wall, "cpu_ms": 1e3 * cpu}
+        with threadpool_limits(1):
+            for model in MODELS:
+                entry = inference.setdefault(model, {})
+                for n in AGENTS:
+                    for k in (1, 20):
+                        entry[f"1+{n}_agents_k{k}"] = _inference(model, n, k)
+            inference["group-navigan"]["1+30_agents_k1_all_pairs_in_gate"] = _inference(
+                "group-navigan", 30, 1, crowded=True)
+            obs, mask, _ = _scene(31)
+            cv = ConstantVelocityPredictor()
+            wall, cpu = np.median([_timed(lambda: cv.predict(obs, mask, 8, 1)) for _ in range(200)], axis=0)
+            inference["cv_reference_1+30_agents"] = {"wall_ms": 1e3 * wall, "cpu_ms": 1e3 * cpu}
     finally:
         torch.set_num_threads(threads)
     results["torch_threads_for_training"] = threads

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from scipy.special import expit
@@ -57,8 +58,9 @@ class PairClassifier:
     def feature_config(self) -> FeatureConfig:
         return FeatureConfig(dt=self.dt, heading_speed=self.heading_speed)
 
-    def decision_function(self, features: np.ndarray) -> np.ndarray:
-        """SVM decision value of (..., F) raw features (same sign convention as scikit-learn)."""
+    def decision_function(self, features: np.ndarray, exp: Callable[..., np.ndarray] = np.exp) -> np.ndarray:
+        """SVM decision value of (..., F) raw features (same sign convention as scikit-learn);
+        ``exp(x, out=x)`` computes the RBF terms (the one-scene path passes a faster one)."""
         z = (features - self.mean) / self.scale
         if self.kernel == "linear":
             return z @ self._w + self.intercept
@@ -66,7 +68,7 @@ class PairClassifier:
         z_aug = np.concatenate([2 * g * z, np.full(z.shape[:-1] + (1,), -g)], axis=-1).astype(np.float32)
         arg = z_aug @ self._sv_aug
         arg -= (g * (z * z).sum(-1, keepdims=True)).astype(np.float32)
-        np.exp(arg, out=arg)
+        exp(arg, out=arg)
         return (arg @ self._dual32).astype(float) + self.intercept
 
     def predict_proba(self, features: np.ndarray) -> np.ndarray:

@@ -47,6 +47,10 @@ def build_networks(config: SGANConfig | NaviGANConfig) -> tuple[nn.Module, SGAND
 def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None) -> np.ndarray:
     """I_ij (W, N, N) bool of observed windows, from the shipped group classifier;
     ``dt`` is the windows' real sample interval (default 0.4 s)."""
+    if len(obs) == 1:  # one scene, the robot's case: the same flags without the batch overhead
+        from groupnav.groups.fast import scene_same_group
+
+        return scene_same_group(obs[0], mask[0], dt)[None]
     from groupnav.groups.api import detect_groups, same_group_matrix
 
     return same_group_matrix(detect_groups(obs, mask, dt=dt)).astype(bool)
@@ -77,17 +81,24 @@ class GeneratorPredictor(Predictor):
     """Any trained generator; samples are drawn with a torch generator seeded from ``rng``.
 
     Group-pooling models get I_ij from ``groupnav.groups`` on the observed window.
+    With ``fast``, single scenes (W = 1, the robot's case) run through
+    ``groupnav.predict.fast`` (same outputs, weights copied now).
     """
 
     stochastic = True
 
-    def __init__(self, name: str, generator: nn.Module, device: str = "cpu") -> None:
+    def __init__(self, name: str, generator: nn.Module, device: str = "cpu", fast: bool = False) -> None:
         self.name = name
         self.generator = generator.eval().to(device)
         self.device = device
         self.config = generator.config
         self.uses_goals = getattr(generator, "uses_goals", False)
         self.uses_groups = getattr(self.config, "pooling", None) == "group"
+        self.fast = None
+        if fast and torch.device(device).type == "cpu":
+            from groupnav.predict.fast import FastGenerator
+
+            self.fast = FastGenerator(generator) if FastGenerator.supports(generator) else None
 
     def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
         """As ``Predictor.predict``; group-pooling models also take ``same_group`` (W, N, N)
@@ -104,6 +115,8 @@ class GeneratorPredictor(Predictor):
             raise GroupnavError(f"{self.name} is goal-conditioned: pass goals (W, N, 2)")
         if self.uses_groups and same_group is None:
             same_group = same_group_flags(obs, mask)
+        if self.fast is not None and len(obs) == 1:
+            return self.fast.predict(obs, mask, num_samples, goals, same_group, torch_gen)
         batch = make_batch(obs, mask, c.obs_len, self.device, with_future=False,
                            goals=goals if self.uses_goals else None,
                            same_group=same_group if self.uses_groups else None)
@@ -114,8 +127,10 @@ class GeneratorPredictor(Predictor):
         return out
 
 
-def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike | None = None) -> GeneratorPredictor:
-    """A trained model: ``checkpoint`` if given, else the shipped weights for ``split``."""
+def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike | None = None,
+                   fast: bool = True) -> GeneratorPredictor:
+    """A trained model: ``checkpoint`` if given, else the shipped weights for ``split``;
+    ``fast``: single scenes take the numpy fast path."""
     if checkpoint is None:
         if split is None:
             raise GroupnavError(f"model {model!r} needs --checkpoint when evaluated on your own files")
@@ -133,4 +148,4 @@ def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike 
         )
     generator, _ = build_networks(model_config(model, state["model_config"]))
     generator.load_state_dict(state["generator"])
-    return GeneratorPredictor(model, generator)
+    return GeneratorPredictor(model, generator, fast=fast)
