@@ -13,6 +13,8 @@ from typing import Callable, Protocol
 import numpy as np
 
 from groupnav.perception.types import PriorMap, Scan, Track
+from groupnav.planning.classical.orca import OrcaConfig, OrcaController
+from groupnav.planning.classical.social_force import SocialForceController, SocialForceRobotConfig
 from groupnav.sim.robot import Command, RobotLimits
 
 
@@ -25,5 +27,11 @@ class Controller(Protocol):
 
 ControllerFactory = Callable[[PriorMap, RobotLimits, float], Controller]
 
-# name → factory(prior_map, limits, dt)
-CONTROLLERS: dict[str, ControllerFactory] = {}
+# name → factory(prior_map, limits, dt); the classes' default configs
+CONTROLLERS: dict[str, ControllerFactory] = {
+    "social-force": SocialForceController,
+    "orca": OrcaController,
+}
+
+__all__ = ["CONTROLLERS", "Controller", "ControllerFactory", "OrcaConfig", "OrcaController",
+           "SocialForceController", "SocialForceRobotConfig"]
