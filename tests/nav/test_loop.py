@@ -98,3 +98,21 @@ def test_nav_table_runs_resumes_and_writes_the_report(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["results"]["tiny"] == first
     report = (tmp_path / "nav.md").read_text()
     assert "## tiny" in report and "| cv (1, 0) |" in report and "collisions ÷" in report
+
+
+def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text(
+        'name = "tiny"\nduration = 1.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
+        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
+        '[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n'
+    )
+    base = ["nav", "run", "--scenario", str(scenario), "--episodes", "1", "--json"]
+    assert main([*base, "--planner", "cv", "--set", "social.goal_reach=6.4", "--set", "social.num_samples=2"]) == 0
+    capsys.readouterr()
+    assert main([*base, "--planner", "cv", "--set", "social.warp=9"]) == 2
+    assert "social.goal_reach" in capsys.readouterr().err
+    assert main([*base, "--planner", "cv", "--set", "social.num_samples=many"]) == 2
+    assert "expected a int" in capsys.readouterr().err
+    assert main([*base, "--planner", "direct", "--checkpoint", "x.pt"]) == 2
+    assert "uses no predictor" in capsys.readouterr().err

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import argparse
-
 import sys
+from dataclasses import fields, replace
 from pathlib import Path
 
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import run_experiment
 from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
+from groupnav.planning.social import SocialPlannerConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
 
@@ -22,17 +23,38 @@ def _fmt(m: dict) -> str:
     return f"{m['mean']:.3g} [{lo:.3g}, {hi:.3g}]"
 
 
+def _nav_config(args: argparse.Namespace) -> NavConfig:
+    """NavConfig from --checkpoint and --set social.KEY=VALUE (SocialPlannerConfig fields)."""
+    from groupnav.predict.training import _coerce
+
+    if args.checkpoint and PLANNERS[args.planner].predictor is None:
+        raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
+    kinds = {"float": float, "int": int, "bool": bool, "str": str}
+    known = {f.name: kinds.get(str(f.type)) for f in fields(SocialPlannerConfig)}
+    social = {}
+    for item in args.set:
+        key, sep, raw = item.partition("=")
+        name = key.removeprefix("social.")
+        if not sep or not key.startswith("social.") or known.get(name) is None:
+            valid = ", ".join(f"social.{k}" for k, kind in known.items() if kind is not None)
+            raise GroupnavError(f"--set {item}: expected social.KEY=VALUE with KEY one of {valid}")
+        social[name] = _coerce(key, raw, known[name])
+    return NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint,
+                     social=SocialPlannerConfig(**social))
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     if args.planner not in PLANNERS:
         raise GroupnavError(f"unknown planner {args.planner!r}; valid: {', '.join(PLANNERS)}")
     if args.episodes < 1 or args.workers < 1:
         raise GroupnavError("--episodes and --workers must be >= 1")
     scenario = load_scenario(args.scenario)
+    config = _nav_config(args)
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
         with McapRecorder(args.mcap, scenario.segments()) as recorder:
-            run_episode(scenario, args.seed, NavConfig(planner=args.planner, counterfactual=False), on_step=recorder)
+            run_episode(scenario, args.seed, replace(config, counterfactual=False), on_step=recorder)
     summary = run_experiment(scenario, args.planner, args.episodes, args.seed, args.workers, args.out,
-                             progress=not args.json)
+                             progress=not args.json, config=config)
     if args.mcap:
         summary["mcap"] = {"file": args.mcap, "seed": args.seed}
     if args.json:
@@ -92,6 +114,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--mcap", metavar="FILE", help="also record the first seed's episode for Foxglove "
                      "(needs groupnav[foxglove])")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
+    run.add_argument("--checkpoint", help="predictor checkpoint instead of the shipped weights")
+    run.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE",
+                     help="override a social planner setting (SocialPlannerConfig), repeatable")
     run.set_defaults(func=_cmd_run)
 
     from groupnav.nav.table import TABLE_SCENARIOS
