@@ -116,3 +116,24 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     assert "expected a int" in capsys.readouterr().err
     assert main([*base, "--planner", "direct", "--checkpoint", "x.pt"]) == 2
     assert "uses no predictor" in capsys.readouterr().err
+
+
+def test_parallel_backends_give_the_same_episodes():
+    scenario = short(seconds=1.0)
+    serial = run_experiment(scenario, "direct", 2, progress=False)
+    threads = run_experiment(scenario, "direct", 2, workers=2, backend="threading", progress=False)
+    assert serial["metrics"] == threads["metrics"]
+
+
+def test_unknown_or_missing_backend_is_a_clear_error():
+    import importlib.util
+
+    import pytest
+
+    from groupnav.errors import GroupnavError
+
+    with pytest.raises(GroupnavError, match="valid: loky"):
+        run_experiment(short(seconds=1.0), "direct", 2, workers=2, backend="dask", progress=False)
+    if importlib.util.find_spec("ray") is None:
+        with pytest.raises(GroupnavError, match="pip install ray"):
+            run_experiment(short(seconds=1.0), "direct", 2, workers=2, backend="ray", progress=False)

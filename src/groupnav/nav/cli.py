@@ -9,7 +9,7 @@ from pathlib import Path
 
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
-from groupnav.nav.experiments import run_experiment
+from groupnav.nav.experiments import BACKENDS, run_experiment
 from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.report import markdown_table, print_json
@@ -46,15 +46,15 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
 def _cmd_run(args: argparse.Namespace) -> int:
     if args.planner not in PLANNERS:
         raise GroupnavError(f"unknown planner {args.planner!r}; valid: {', '.join(PLANNERS)}")
-    if args.episodes < 1 or args.workers < 1:
-        raise GroupnavError("--episodes and --workers must be >= 1")
+    if args.episodes < 1 or not (args.workers >= 1 or args.workers == -1):
+        raise GroupnavError("--episodes must be >= 1 and --workers >= 1 (or -1: all)")
     scenario = load_scenario(args.scenario)
     config = _nav_config(args)
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
         with McapRecorder(args.mcap, scenario.segments()) as recorder:
             run_episode(scenario, args.seed, replace(config, counterfactual=False), on_step=recorder)
     summary = run_experiment(scenario, args.planner, args.episodes, args.seed, args.workers, args.out,
-                             progress=not args.json, config=config)
+                             progress=not args.json, config=config, backend=args.backend)
     if args.mcap:
         summary["mcap"] = {"file": args.mcap, "seed": args.seed}
     if args.json:
@@ -81,12 +81,12 @@ def _planner_list(text: str) -> list[str]:
 def _cmd_table(args: argparse.Namespace) -> int:
     from groupnav.nav.table import render, sweep
 
-    if args.episodes < 1 or args.workers < 1:
-        raise GroupnavError("--episodes and --workers must be >= 1")
+    if args.episodes < 1 or not (args.workers >= 1 or args.workers == -1):
+        raise GroupnavError("--episodes must be >= 1 and --workers >= 1 (or -1: all)")
     planners = _planner_list(args.planners)
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     results = sweep(planners, scenarios, args.episodes, args.seed, args.workers, Path(args.out),
-                    progress=not args.json)
+                    progress=not args.json, backend=args.backend)
     command = "groupnav nav table " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else "groupnav nav table"
     text = render(results, command.strip())
     if args.doc:
@@ -109,7 +109,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--planner", required=True, help=f"one of: {', '.join(PLANNERS)}")
     run.add_argument("--episodes", type=int, default=10)
     run.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
-    run.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib)")
+    run.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib; -1: all cores)")
+    run.add_argument("--backend", default="loky", choices=BACKENDS,
+                     help="joblib backend for --workers > 1; ray: a Ray cluster (pip install ray)")
     run.add_argument("--out", help="folder for per-episode JSONL and the summary")
     run.add_argument("--mcap", metavar="FILE", help="also record the first seed's episode for Foxglove "
                      "(needs groupnav[foxglove])")
@@ -126,7 +128,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     table.add_argument("--planners", default=",".join(PLANNERS), help="comma-separated (default: all)")
     table.add_argument("--scenarios", default=",".join(TABLE_SCENARIOS), help="comma-separated")
     table.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
-    table.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib)")
+    table.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib; -1: all cores)")
+    table.add_argument("--backend", default="loky", choices=BACKENDS, help="joblib backend, as for nav run")
     table.add_argument("--out", default="runs/nav_table", help="summaries kept here; complete ones are reused")
     table.add_argument("--doc", default="docs/results/navigation.md", help="markdown report ('' for none)")
     table.add_argument("--json", action="store_true", help="print the summaries as JSON")

@@ -8,9 +8,10 @@ import traceback
 from dataclasses import replace
 from pathlib import Path
 
-from joblib import Parallel, delayed
+from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
+from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import mean_ci95
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.sim.scenario import Scenario
@@ -52,15 +53,36 @@ def summarise(records: list[dict]) -> dict:
     return metrics
 
 
+BACKENDS = ("loky", "threading", "ray")
+
+
+def _backend(name: str) -> str:
+    """A joblib backend; ``ray`` spreads episodes over a Ray cluster (``pip install ray``;
+    connect with ``ray.init(address=...)`` or the RAY_ADDRESS variable)."""
+    if name not in BACKENDS:
+        raise GroupnavError(f"unknown backend {name!r}; valid: {', '.join(BACKENDS)}")
+    if name == "ray":
+        try:
+            from ray.util.joblib import register_ray
+        except ImportError:
+            raise GroupnavError("backend 'ray' needs Ray: pip install ray") from None
+        register_ray()
+    return name
+
+
 def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 0, workers: int = 1,
-                   out: str | Path | None = None, progress: bool = True, config: NavConfig | None = None) -> dict:
+                   out: str | Path | None = None, progress: bool = True, config: NavConfig | None = None,
+                   backend: str = "loky") -> dict:
+    """``workers`` episodes at a time on the joblib ``backend`` (``workers`` -1: all cores,
+    or all of a Ray cluster's)."""
     config = replace(config or NavConfig(), planner=planner)
     seeds = [seed + k for k in range(episodes)]
     jobs = (delayed(_episode)(scenario, s, config) for s in seeds)
     if workers == 1:
         records = [_episode(scenario, s, config) for s in tqdm(seeds, desc=f"{planner} {scenario.name}", disable=not progress)]
     else:
-        records = list(Parallel(n_jobs=workers)(jobs))
+        with parallel_config(backend=_backend(backend), n_jobs=workers):
+            records = list(Parallel()(jobs))
     summary = {
         "scenario": scenario.name,
         "planner": planner,

@@ -21,7 +21,7 @@ RATIOS = {"collisions_per_episode": 5.0, "group_intrusions_per_episode": 10.0, "
 
 
 def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, workers: int, out: Path,
-          progress: bool = True) -> dict[str, dict[str, dict]]:
+          progress: bool = True, backend: str = "loky") -> dict[str, dict[str, dict]]:
     """Summaries by scenario and planner, running only the missing ones."""
     results: dict[str, dict[str, dict]] = {}
     for name in scenarios:
@@ -30,7 +30,7 @@ def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, w
             path = out / f"{scenario.name}_{planner}_summary.json"
             summary = json.loads(path.read_text()) if path.is_file() else None
             if summary is None or summary.get("episodes") != episodes or summary.get("seed", seed) != seed:
-                summary = run_experiment(scenario, planner, episodes, seed, workers, out, progress)
+                summary = run_experiment(scenario, planner, episodes, seed, workers, out, progress, backend=backend)
             results.setdefault(scenario.name, {})[planner] = summary
     return results
 
