@@ -18,7 +18,7 @@ def test_demo_writes_figure_gif_and_metrics(tmp_path, capsys):
     result = json.loads(capsys.readouterr().out)
     assert code == 0 and result["out_dir"] == str(out)
     names = {Path(f).name for f in result["files"]}
-    assert names == {"trajectories.png", "episode_cv.gif", "metrics.md", "metrics.json"}
+    assert names == {"trajectories.png", "episode_cv.gif", "episode_cv.mp4", "metrics.md", "metrics.json"}  # mp4: dev extra
     assert all(Path(f).stat().st_size > 0 for f in result["files"])
     assert set(result["metrics"]) == {"direct", "cv"} and "collisions" in result["metrics"]["direct"]
     code = main(["demo", "--planners", "direct,teleport", "--out", str(out)])

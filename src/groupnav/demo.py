@@ -21,7 +21,7 @@ from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
-from groupnav.viz.episode import animate, plot_trajectories
+from groupnav.viz.episode import animate, mp4_available, plot_trajectories
 
 DEMO_PLANNERS = ("direct", "sgan", "group-navigan")
 SHOWN = ("success", "time_to_goal", "collisions", "min_gap", "intimate_time_frac", "personal_time_frac",
@@ -46,8 +46,9 @@ def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple
     files = [plot_trajectories({p: r.trace for p, r in results.items()}, out / "trajectories.png",
                                scenario.segments(), f"{scenario.name}, seed {seed}")]
     shown = planners[-1]
-    files.append(animate(results[shown].trace, out / f"episode_{shown}.gif", results[shown].waypoints,
-                         scenario.segments(), every=3, title=shown))
+    for suffix in (".gif", ".mp4") if mp4_available() else (".gif",):  # MP4 with the [mp4] extra
+        files.append(animate(results[shown].trace, out / f"episode_{shown}{suffix}", results[shown].waypoints,
+                             scenario.segments(), every=3, title=shown))
     metrics = {p: r.metrics for p, r in results.items()}
     table = markdown_table(["metric", *planners], [[k, *(_fmt(metrics[p][k]) for p in planners)] for k in SHOWN])
     (out / "metrics.md").write_text(f"# {scenario.name}, seed {seed}\n\n{table}\n")

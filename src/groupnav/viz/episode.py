@@ -6,6 +6,7 @@ each planner in its own colour, starts as dots and the goal as a star.
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import matplotlib
@@ -13,8 +14,9 @@ import matplotlib
 matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
 
+from groupnav.errors import GroupnavError  # noqa: E402
 from groupnav.eval.navigation import EpisodeTrace  # noqa: E402
 
 ROBOT_COLOURS = {"direct": "#e6a100", "group-navigan": "#d62728", "navigan": "#9467bd", "sgan": "#8c564b", "cv": "#17becf"}
@@ -64,8 +66,10 @@ def plot_trajectories(traces: dict[str, EpisodeTrace], out: str | Path, segments
 
 def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None = None,
             segments: np.ndarray | None = None, every: int = 2, fps: int = 10, title: str = "") -> Path:
-    """A GIF of one episode: people as discs in group colours, the robot, its waypoint."""
+    """A GIF (or, by the file name, an MP4) of one episode: people as discs in group colours,
+    the robot, its waypoint."""
     out = Path(out)
+    writer = _writer(out, fps)
     fig, ax = plt.subplots(figsize=(8, 4.5))
     _walls(ax, segments)
     finite = trace.ped_xy[np.isfinite(trace.ped_xy).all(-1)]
@@ -100,6 +104,26 @@ def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None =
         return people, robot, path, wp, label
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
-    anim.save(out, writer=PillowWriter(fps=fps))
+    anim.save(out, writer=writer)
     plt.close(fig)
     return out
+
+
+def mp4_available() -> bool:
+    """Whether ``animate`` can write MP4 (the ``[mp4]`` extra ships an ffmpeg binary)."""
+    return importlib.util.find_spec("imageio_ffmpeg") is not None
+
+
+def _writer(out: Path, fps: int):
+    """GIF through Pillow; MP4 through the ffmpeg of the ``[mp4]`` extra (imageio-ffmpeg)."""
+    suffix = out.suffix.lower()
+    if suffix == ".gif":
+        return PillowWriter(fps=fps)
+    if suffix == ".mp4":
+        if not mp4_available():
+            raise GroupnavError(f"{out}: MP4 needs ffmpeg: pip install 'groupnav[mp4]'")
+        import imageio_ffmpeg
+
+        plt.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+        return FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+    raise GroupnavError(f"{out}: expected a .gif or .mp4 file name")
