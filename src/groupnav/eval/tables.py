@@ -133,7 +133,7 @@ def build_table(
         missing.append(f"group percentages: {exc}")
     return {"obs_len": config.obs_len, "pred_len": config.pred_len, "samples": num_samples, "seed": seed,
             "rows": rows, "reference": reference, "group_percent": groups,
-            "paper_group_percent": PAPER_GROUP_PERCENT, "missing": missing}
+            "paper_group_percent": PAPER_GROUP_PERCENT, "missing": list(dict.fromkeys(missing))}
 
 
 def _cell(figure: dict | None) -> str:
