@@ -60,3 +60,31 @@ def test_destination_goal_is_the_end_of_the_whole_track(tmp_path):
     np.testing.assert_allclose(goals[windows.mask][ids == 1], [[3.9, 0.0]] * int((ids == 1).sum()))
     np.testing.assert_allclose(goals[windows.mask][ids == 2], [[0.0, 5.0]] * int((ids == 2).sum()))
     assert (goals[~windows.mask] == 0).all()
+
+
+def test_group_pooling_predictors_get_flags_at_each_files_real_step(tmp_path, monkeypatch):
+    import numpy as np
+
+    import groupnav.predict.neural as neural
+    from groupnav.data.windows import WindowConfig, load_windows
+    from groupnav.eval.prediction import evaluate_predictor
+
+    # two walkers side by side for 20 frames, in a file named like ETH's (0.667 s steps)
+    lines = [f"{10 * f} {p} {0.3 * f} {0.6 * p}" for f in range(20) for p in (1, 2)]
+    path = tmp_path / "biwi_eth.txt"
+    path.write_text("\n".join(lines) + "\n")
+    windows = load_windows([path], WindowConfig(obs_len=4, pred_len=4))
+    steps, seen = [], []
+    real = neural.same_group_flags
+    monkeypatch.setattr(neural, "same_group_flags", lambda obs, mask, dt=None: steps.append(dt) or real(obs, mask, dt))
+
+    class Recorder:
+        name, stochastic, uses_groups = "recorder", False, True
+
+        def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
+            seen.append(same_group)
+            return np.repeat(obs[None, :, :, -1:], pred_len, axis=3)
+
+    evaluate_predictor(Recorder(), windows, num_samples=1)
+    assert seen[0] is not None and seen[0].shape == (windows.num_windows, 2, 2)
+    assert steps and all(abs(dt - 10 / 15) < 1e-9 for dt in steps)

@@ -31,7 +31,10 @@ PROTOCOL_STEP_S = 0.4
 
 
 def true_step_seconds(path: Path) -> float:
+    """The real sample interval (s) of a data file, which motion features need."""
     return TRUE_STEP_S.get(scene_of(Path(path)), PROTOCOL_STEP_S)
+
+
 PART_DIRS = {"test": "all_data", "train": "train", "val": "val"}
 
 

@@ -138,6 +138,11 @@ def evaluate_predictor(
     for start in tqdm(starts, desc=f"eval {predictor.name}", unit="chunk", disable=not progress, leave=False):
         part = windows.subset(slice(start, start + chunk_windows))
         goals = goals_for(part, goal_mode)
-        samples = predictor.predict(part.obs, part.mask, part.config.pred_len, k, goals=goals, rng=rng)
+        extra = {}
+        if getattr(predictor, "uses_groups", False):  # the group flags at each file's real step, as in training
+            from groupnav.predict.neural import windows_same_group
+
+            extra["same_group"] = windows_same_group(part)
+        samples = predictor.predict(part.obs, part.mask, part.config.pred_len, k, goals=goals, rng=rng, **extra)
         total += error_sums(np.asarray(samples), part.future, part.mask)
     return total
