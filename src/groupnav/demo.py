@@ -16,9 +16,8 @@ import json
 import time
 from pathlib import Path
 
-from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
-from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
+from groupnav.nav.loop import NavConfig, parse_planners, run_episode
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
 from groupnav.viz.episode import animate, mp4_available, plot_trajectories
@@ -68,10 +67,7 @@ def _fmt(value) -> str:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
-    unknown = [p for p in planners if p not in PLANNERS]
-    if unknown:
-        raise GroupnavError(f"unknown planner(s) {', '.join(unknown)}; valid: {', '.join(PLANNERS)}")
+    planners = tuple(parse_planners(args.planners))
     if not args.json:
         print(f"groupnav demo: {args.scenario}, seed {args.seed}, planners {', '.join(planners)}")
     result = run_demo(args.out, args.scenario, args.seed, planners, progress=not args.json, mcap=args.mcap)

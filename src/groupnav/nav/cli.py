@@ -10,7 +10,7 @@ from pathlib import Path
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
-from groupnav.nav.loop import PLANNERS, NavConfig, run_episode
+from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, run_episode
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
@@ -25,29 +25,31 @@ def _fmt(m: dict) -> str:
 
 def _nav_config(args: argparse.Namespace) -> NavConfig:
     """NavConfig from --checkpoint and --set social.KEY=VALUE (SocialPlannerConfig fields)."""
-    from groupnav.predict.training import _coerce
+    from groupnav.predict.training import coerce_value
 
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
-    kinds = {"float": float, "int": int, "bool": bool, "str": str}
-    known = {f.name: kinds.get(str(f.type)) for f in fields(SocialPlannerConfig)}
+    known = {f.name: type(f.default) for f in fields(SocialPlannerConfig)}
     social = {}
     for item in args.set:
         key, sep, raw = item.partition("=")
         name = key.removeprefix("social.")
-        if not sep or not key.startswith("social.") or known.get(name) is None:
-            valid = ", ".join(f"social.{k}" for k, kind in known.items() if kind is not None)
-            raise GroupnavError(f"--set {item}: expected social.KEY=VALUE with KEY one of {valid}")
-        social[name] = _coerce(key, raw, known[name])
+        if not sep or not key.startswith("social.") or name not in known:
+            raise GroupnavError(f"--set {item}: expected social.KEY=VALUE with KEY one of "
+                                + ", ".join(f"social.{k}" for k in known))
+        social[name] = coerce_value(key, raw, known[name])
     return NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint,
                      social=SocialPlannerConfig(**social))
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    if args.planner not in PLANNERS:
-        raise GroupnavError(f"unknown planner {args.planner!r}; valid: {', '.join(PLANNERS)}")
+def _check_counts(args: argparse.Namespace) -> None:
     if args.episodes < 1 or not (args.workers >= 1 or args.workers == -1):
         raise GroupnavError("--episodes must be >= 1 and --workers >= 1 (or -1: all)")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    parse_planners(args.planner)
+    _check_counts(args)
     scenario = load_scenario(args.scenario)
     config = _nav_config(args)
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
@@ -70,20 +72,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _planner_list(text: str) -> list[str]:
-    names = [p.strip() for p in text.split(",") if p.strip()]
-    unknown = [p for p in names if p not in PLANNERS]
-    if unknown or not names:
-        raise GroupnavError(f"unknown planner(s) {', '.join(unknown) or '(none given)'}; valid: {', '.join(PLANNERS)}")
-    return names
-
-
 def _cmd_table(args: argparse.Namespace) -> int:
     from groupnav.nav.table import render, sweep
 
-    if args.episodes < 1 or not (args.workers >= 1 or args.workers == -1):
-        raise GroupnavError("--episodes must be >= 1 and --workers >= 1 (or -1: all)")
-    planners = _planner_list(args.planners)
+    _check_counts(args)
+    planners = parse_planners(args.planners)
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     results = sweep(planners, scenarios, args.episodes, args.seed, args.workers, Path(args.out),
                     progress=not args.json, backend=args.backend)

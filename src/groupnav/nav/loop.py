@@ -50,6 +50,15 @@ PLANNERS: dict[str, PlannerSpec] = {
 }
 
 
+def parse_planners(text: str) -> list[str]:
+    """Comma-separated planner names, each checked against ``PLANNERS``."""
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    unknown = [p for p in names if p not in PLANNERS]
+    if unknown or not names:
+        raise GroupnavError(f"unknown planner(s) {', '.join(unknown) or '(none given)'}; valid: {', '.join(PLANNERS)}")
+    return names
+
+
 @dataclass(frozen=True)
 class NavConfig:
     planner: str = "direct"
@@ -108,10 +117,9 @@ def oracle_tracks(records: list[GroundTruth], dt: float) -> list[Track]:
         _, now_at, past_at = np.intersect1d(now.ids, records[k].ids, return_indices=True)
         history[now_at, row] = records[k].positions[past_at]
         valid[now_at] += 1
-    first = HISTORY - valid  # rows before a walker's first sighting repeat it
-    for row in range(HISTORY - 1):
-        hold = row < first
-        history[hold, row] = history[hold, np.minimum(first[hold], HISTORY - 1)]
+    first = np.minimum(HISTORY - valid, HISTORY - 1)  # rows before a walker's first sighting repeat it
+    rows = np.maximum(np.arange(HISTORY)[None], first[:, None])
+    history = np.take_along_axis(history, rows[..., None], axis=1)
     return [Track(int(i), now.t, p, v, np.zeros((2, 2)), h, int(n), float(n) * STEP, 0)
             for i, p, v, h, n in zip(now.ids, now.positions, now.velocities, history, valid)]
 

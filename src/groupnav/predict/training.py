@@ -79,7 +79,8 @@ class TrainConfig:
                 raise GroupnavError(f"{name} must be >= 1, got {getattr(self, name)}")
 
 
-def _coerce(name: str, raw: str, kind: type):
+def coerce_value(name: str, raw: str, kind: type):
+    """``raw`` (a ``--set name=raw`` value) as ``kind``, or a clear error naming the override."""
     try:
         if kind is bool:
             if raw.lower() not in ("true", "false", "1", "0"):
@@ -116,7 +117,7 @@ def load_train_config(path: str | os.PathLike | None = None, overrides: list[str
         if key.startswith("model."):
             values["model_overrides"][key[6:]] = _parse_scalar(raw)
         elif key in known and key != "model_overrides":
-            values[key] = _coerce(key, raw, type(known[key].default))
+            values[key] = coerce_value(key, raw, type(known[key].default))
         else:
             raise GroupnavError(f"--set: unknown key {key!r}")
     values.update({k: v for k, v in explicit.items() if v is not None})
