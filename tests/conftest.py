@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from groupnav import kernels
+
 SKIP_MESSAGE = (
     "real data sets not found: set GROUPNAV_DATA to a folder with eth_ucy/ and groups/ "
     "(see README 'Data'; CI sets it to ../shared/data)"
@@ -42,3 +44,14 @@ def groups_dir(data_root: Path) -> Path:
     if not path.is_dir():
         pytest.skip(SKIP_MESSAGE)
     return path
+
+
+@pytest.fixture(params=["compiled", "numpy"])
+def kernel_path(request, monkeypatch):
+    """Runs a test with the numba kernels of the fast paths and with the numpy operations
+    they replace (``groupnav.kernels``)."""
+    if request.param == "compiled" and not kernels.AVAILABLE:
+        pytest.skip("numba not installed (pip install groupnav[fast])")
+    if request.param == "numpy":
+        monkeypatch.setattr(kernels, "AVAILABLE", False)
+    return request.param

@@ -9,6 +9,8 @@ from groupnav.groups.fast import connected, pair_proba, scene_same_group
 from groupnav.groups.model import default_model
 from groupnav.predict.neural import same_group_flags
 
+pytestmark = pytest.mark.usefixtures("kernel_path")  # compiled and numpy paths (tests/conftest.py)
+
 
 def reference(positions, mask=None, dt=None):
     return same_group_matrix(detect_groups(positions, mask, dt=dt)).astype(bool)

@@ -6,7 +6,7 @@ import torch
 from threadpoolctl import threadpool_info
 
 from groupnav.predict.batching import make_batch
-from groupnav.predict.fast import FastGenerator, scene_noise
+from groupnav.predict.fast import FastGenerator, _Pool, scene_noise
 from groupnav.predict.neural import WEIGHTS_DIR, GeneratorPredictor, build_networks, load_predictor, model_config
 
 VARIANTS = [
@@ -18,6 +18,8 @@ VARIANTS = [
     ("group-navigan", {}),
 ]
 SHIPPED = [("sgan", "eth"), ("sgan-p", "zara1"), ("navigan", "univ"), ("group-navigan", "univ")]
+
+pytestmark = pytest.mark.usefixtures("kernel_path")  # compiled and numpy paths (tests/conftest.py)
 
 
 def scene(n, seed):
@@ -110,3 +112,22 @@ def test_same_result_whatever_the_thread_settings():
         torch.set_num_threads(threads)
     np.testing.assert_allclose(one, two, atol=1e-6, rtol=0)
     assert [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"] == blas_before
+
+
+@pytest.mark.parametrize("density", [0.02, 0.1, 0.5])
+def test_weighted_pool_skips_only_pairs_that_cannot_win(density):
+    """Group pooling computes only the pairs of positive weight when they are few; the result
+    equals the dense pool with every pair weighted (negative cosines included)."""
+    g = random_generator("group-navigan", {})
+    pool = _Pool(g.pool)
+    rng = np.random.default_rng(0)
+    h = rng.normal(size=(31, g.config.encoder_h_dim)).astype(np.float32)
+    pos = rng.normal(0, 3, size=(31, 2)).astype(np.float32)
+    weight = (rng.uniform(-1, 1, size=(31, 31)) * (rng.random((31, 31)) < density)).astype(np.float32)
+    np.fill_diagonal(weight, 1)
+    with torch.inference_mode():
+        hidden = torch.from_numpy(h)
+        pair_i, pair_j = (torch.from_numpy(a.ravel()) for a in np.indices((31, 31)))
+        feats = g.pool.pair_features(hidden, torch.from_numpy(pos), pair_i, pair_j).view(31, 31, -1)
+        expected = (feats * torch.from_numpy(weight)[:, :, None]).max(dim=1).values.numpy()
+    np.testing.assert_allclose(pool(h, pos, weight), expected, atol=1e-5, rtol=0)

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
+from groupnav import kernels
 from groupnav.bench.groups import synthetic_scene
 from groupnav.groups.api import detect_groups, same_group_matrix
 from groupnav.predict.base import constant_velocity_goal
@@ -77,12 +78,16 @@ def _inference(model: str, n: int, k: int, crowded: bool = False) -> dict:
     obs, mask, goals = _scene(1 + n, crowded)
     groups = reference.uses_groups
 
+    # One generator per path for the whole run, as a robot keeps one (building one per call
+    # would add 25 µs to every call): the two advance in step, so they draw the same noise.
+    rngs = {"reference": np.random.default_rng(0), "fast": np.random.default_rng(0)}
+
     def run_reference() -> np.ndarray:
         flags = _batched_flags(obs, mask) if groups else None
-        return reference.predict(obs, mask, 8, k, goals=goals, rng=np.random.default_rng(0), same_group=flags)
+        return reference.predict(obs, mask, 8, k, goals=goals, rng=rngs["reference"], same_group=flags)
 
     def run_fast() -> np.ndarray:
-        return fast.predict(obs, mask, 8, k, goals=goals, rng=np.random.default_rng(0))
+        return fast.predict(obs, mask, 8, k, goals=goals, rng=rngs["fast"])
 
     entry = _compare(run_reference, run_fast, REPEATS[k])
     entry["max_abs_diff_m"] = float(np.abs(run_reference() - run_fast()).max())
@@ -131,4 +136,5 @@ def run() -> dict:
     finally:
         torch.set_num_threads(threads)
     results["torch_threads_for_training"] = threads
+    results["fast_path_kernels"] = "numba" if kernels.AVAILABLE else "numpy (pip install groupnav[fast] for numba)"
     return results

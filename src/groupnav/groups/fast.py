@@ -24,8 +24,9 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import expit
 
+from groupnav import kernels
 from groupnav.groups.api import DEFAULT_THRESHOLD, detect_groups, same_group_matrix
-from groupnav.groups.features import agent_velocities, time_major_features
+from groupnav.groups.features import N_FEATURES, agent_velocities, time_major_features
 from groupnav.groups.model import PairClassifier, default_model
 from groupnav.threads import exp_, one_blas_thread
 
@@ -52,14 +53,26 @@ def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = 
     proba = np.zeros((p, p))
     if not len(rows):
         return proba
-    vel = agent_velocities(positions, np.ones((p, n_t), bool), config.dt)
-    pos_t, vel_t = positions.transpose(2, 1, 0), vel.transpose(2, 1, 0)  # (2, T, P): time-major
-    dx, dy = pos_t[:, :, cols] - pos_t[:, :, rows]
-    feats = time_major_features(dx, dy, *vel_t[:, :, rows], *vel_t[:, :, cols], np.ones(dx.shape, bool), config)
+    compiled = kernels.AVAILABLE and model.kernel == "rbf"
+    if compiled:
+        feats = np.empty((len(rows), N_FEATURES))
+        kernels.pair_features(np.ascontiguousarray(positions, dtype=float), rows, cols, config.dt,
+                              config.heading_speed, feats)
+    else:
+        vel = agent_velocities(positions, np.ones((p, n_t), bool), config.dt)
+        pos_t, vel_t = positions.transpose(2, 1, 0), vel.transpose(2, 1, 0)  # (2, T, P): time-major
+        dx, dy = pos_t[:, :, cols] - pos_t[:, :, rows]
+        feats = time_major_features(dx, dy, *vel_t[:, :, rows], *vel_t[:, :, cols], np.ones(dx.shape, bool), config)
     scored = feats[:, 0] <= model.gate_distance  # the classifier's own gate, as predict_proba applies it
     p_pairs = np.zeros(len(rows))
     if scored.any():
-        p_pairs[scored] = expit(model.platt_a * model.decision_function(feats[scored], exp=_exp) + model.platt_b)
+        if compiled:
+            decision = np.empty(int(scored.sum()), np.float32)
+            kernels.rbf_decision(feats[scored], model.mean, model.scale, model._sv_t32, model._dual32, model.gamma, decision)
+            decision = decision + model.intercept
+        else:
+            decision = model.decision_function(feats[scored], exp=_exp)
+        p_pairs[scored] = expit(model.platt_a * decision + model.platt_b)
     proba[rows, cols] = p_pairs
     proba[cols, rows] = p_pairs
     return proba

@@ -52,6 +52,7 @@ class PairClassifier:
         sv = self.support_vectors
         self._sv_aug = np.vstack([sv.T, (sv**2).sum(1)]).astype(np.float32)
         self._dual32 = self.dual_coef.astype(np.float32)
+        self._sv_t32 = np.ascontiguousarray(sv.T, dtype=np.float32)  # (F, S) for groupnav.kernels
         self._w = self.dual_coef @ self.support_vectors if self.kernel == "linear" else None
 
     @property

@@ -36,6 +36,7 @@ import torch
 from scipy.special import expit
 from torch import nn
 
+from groupnav import kernels
 from groupnav.predict.batching import displacements
 from groupnav.predict.navigan import MIN_HEADING_STEP, NaviGANGenerator
 from groupnav.predict.sgan import PoolNet, SGANGenerator, TrajectoryEncoder
@@ -69,8 +70,16 @@ def _cell(gates: np.ndarray, c: np.ndarray | None, out: np.ndarray | None = None
     forget, cell, output) with the cell block doubled (``_doubled``): each gate a contiguous
     block, so every operation is one contiguous loop. ``gates`` is overwritten and ``c``
     (h, R) updated in place (None: a zero state); ``h`` goes to ``out`` when given.
-    Returns (h, c)."""
+    Returns (h, c). One compiled call where numba is installed (``kernels.py``)."""
     hd = gates.shape[0] // 4
+    if kernels.AVAILABLE:
+        first = c is None
+        if first:
+            c = np.empty((hd, gates.shape[1]), np.float32)
+        if out is None:
+            out = np.empty_like(c)
+        kernels.lstm_cell(gates, 0, c, 0, out, 0, hd, first)
+        return out, c
     sigmoid_(gates)
     ig = gates[2 * hd : 3 * hd]
     ig *= 2
@@ -108,28 +117,20 @@ class _LSTM:
                    _np(enc.embed.weight), _np(enc.embed.bias))
 
 
-def _side_by_side(lstms: list[_LSTM]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(w_x, w_h, b) of one LSTM computing several of the same hidden size on the same
-    input: gate q of LSTM k at columns (q·n + k)·h, block-diagonal recurrent weights."""
-    n, hd = len(lstms), lstms[0].w_h.shape[0]
-
-    def gates(blocks: list[np.ndarray]) -> np.ndarray:
-        return np.concatenate([b[..., q * hd : (q + 1) * hd] for q in range(4) for b in blocks], axis=-1)
-
-    zero = np.zeros_like(lstms[0].w_h)
-    w_h = np.vstack([gates([m.w_h if j == k else zero for j, m in enumerate(lstms)]) for k in range(n)])
-    return gates([m.w_x for m in lstms]), w_h, gates([m.b for m in lstms])
-
-
 class _Encoder:
-    """``TrajectoryEncoder``s (embedding + LSTM) reading the same displacements, as one LSTM;
-    the first step is precomputed (its input rel[0] = 0 and its state are the same for all)."""
+    """``TrajectoryEncoder``s (embedding + LSTM) reading the same displacements, run side by
+    side (LSTM k's gates in rows k·4h …, its state in rows k·h …); the first step is
+    precomputed (its input rel[0] = 0 and its state are the same for all agents)."""
 
     def __init__(self, *encoders: TrajectoryEncoder) -> None:
-        w_x, w_h, b = _side_by_side([_LSTM.of_encoder(e) for e in encoders])
-        self.w_x, self.w_h, self.b = _f32(_doubled(w_x.T), _doubled(w_h.T), _doubled(b[:, None]))  # feature-major
-        self.h1, self.c1 = _cell(self.b.copy(), None)
-        self.k1 = self.w_h @ self.h1 + self.b  # step 1's recurrent term and bias
+        lstms = [_LSTM.of_encoder(e) for e in encoders]
+        self.hd = lstms[0].w_h.shape[0]
+        self.w_x, self.b = _f32(np.vstack([_doubled(m.w_x.T) for m in lstms]),
+                                np.vstack([_doubled(m.b[:, None]) for m in lstms]))
+        self.w_h = _f32(np.stack([_doubled(m.w_h.T) for m in lstms]))[0]  # (n, 4h, h)
+        first = [_cell(b.copy(), None) for b in np.split(self.b, len(lstms))]
+        self.h1, self.c1 = np.vstack([h for h, _ in first]), np.vstack([c for _, c in first])
+        self.k1 = np.vstack([w @ h + b for w, (h, _), b in zip(self.w_h, first, np.split(self.b, len(lstms)))])
 
     def __call__(self, rel_t: np.ndarray) -> np.ndarray:
         """Last hidden states (P, n·h), encoder k in columns k·h:(k+1)·h, from feature-major
@@ -137,14 +138,21 @@ class _Encoder:
         n_t, p = rel_t.shape[0], rel_t.shape[2]
         if n_t == 1:
             return np.repeat(self.h1, p, axis=1).T
-        x = self.w_x @ rel_t[1:]  # input terms of steps 1 … T−1, (T − 1, 4·n·h, P)
+        c = np.repeat(self.c1, p, axis=1)
+        h = np.empty_like(c)
+        if kernels.AVAILABLE:
+            kernels.lstm_sequence(rel_t, self.w_x, self.b, self.k1, self.w_h, h, c)
+            return h.T
+        x = self.w_x @ rel_t[1:]  # input terms of steps 1 … T−1, (T − 1, n·4h, P)
         x[0] += self.k1
         x[1:] += self.b
-        h, c = _cell(x[0], np.repeat(self.c1, p, axis=1))
-        for t in range(1, n_t - 1):
-            gates = np.dot(self.w_h, h)
-            gates += x[t]
-            h, c = _cell(gates, c)
+        hd, g4 = self.hd, 4 * self.hd
+        for t in range(n_t - 1):
+            for k, w_h in enumerate(self.w_h):
+                gates = x[t, k * g4 : (k + 1) * g4]
+                if t > 0:
+                    gates += np.dot(w_h, h[k * hd : (k + 1) * hd])
+                _cell(gates, c[k * hd : (k + 1) * hd], out=h[k * hd : (k + 1) * hd])
         return h.T
 
 
@@ -182,30 +190,54 @@ class _Pool:
         self.w_out, self.b_out = _f32(_np(pool.out.weight).T, _np(pool.out.bias))
         self._local = threading.local()
 
-    def _buffer(self, p: int) -> np.ndarray:
-        """A (P, P, hidden) work array kept between calls (per thread): allocating 2 MB afresh
-        costs more in page faults (0.6 ms at 31 agents) than the layer's arithmetic."""
+    def _buffer(self, rows: int, p: int) -> np.ndarray:
+        """A (rows · P, hidden) work array kept between calls (per thread): allocating 2 MB
+        afresh costs more in page faults (0.6 ms at 31 agents) than the layer's arithmetic."""
         buf = getattr(self._local, "buf", None)
-        if buf is None or buf.shape[0] != p:
-            buf = self._local.buf = np.empty((p, p, len(self.b)), np.float32)
+        if buf is None or buf.shape[0] != rows * p:
+            buf = self._local.buf = np.empty((rows * p, len(self.b)), np.float32)
         return buf
 
     def __call__(self, h: np.ndarray, pos: np.ndarray, weight: np.ndarray | None = None) -> np.ndarray:
         """(P, out) pooled features; ``weight`` (P, P) scales pair (i, j) before the max."""
         p = len(h)
-        pos_proj = np.dot(pos, self.a)
         per_j = np.dot(h, self.w_h)
-        per_j += pos_proj
         per_j += self.b
-        pre = self._buffer(p)
-        np.subtract(per_j[None, :, :], pos_proj[:, None, :], out=pre)
-        feats = np.dot(relu_(pre).reshape(p * p, -1), self.w_out)
+        if kernels.AVAILABLE and weight is None:
+            out = np.empty((p, len(self.b_out)), np.float32)
+            kernels.pool_net(per_j, np.ascontiguousarray(pos), self.a, self.w_out, self.b_out,
+                             self._buffer(kernels.POOL_BLOCK, p), out)
+            return out
+        pos_proj = np.dot(pos, self.a)
+        per_j += pos_proj
+        if weight is not None and np.count_nonzero(weight > 0) <= p * p // 4:
+            return self._weighted(per_j, pos_proj, weight)
+        pairs = self._buffer(p, p).reshape(p * p, -1)
+        np.subtract(per_j[None, :, :], pos_proj[:, None, :], out=pairs.reshape(p, p, -1))
+        feats = np.dot(relu_(pairs), self.w_out)
         feats += self.b_out
         np.maximum(feats, 0, out=feats)
         feats = feats.reshape(p, p, -1)
         if weight is not None:
             feats *= weight[:, :, None]
         return feats.max(axis=1)
+
+    def _weighted(self, per_j: np.ndarray, pos_proj: np.ndarray, weight: np.ndarray) -> np.ndarray:
+        """The weighted pool over the pairs of positive weight only (when they are at most a
+        quarter of all: otherwise the dense form is faster). Exact: the self-pair
+        weighs 1 (``group_weights``) and its feature is a ReLU output, so every row's max is
+        at least 0, which a pair of weight <= 0 cannot exceed. Group pooling weighs only
+        same-group pairs, so a scene of small groups needs a few dozen pairs, not P²."""
+        keep = weight > 0
+        np.fill_diagonal(keep, True)  # every row has its pair, in order: the segments below
+        rows, cols = np.nonzero(keep)
+        pre = per_j[cols]
+        pre -= pos_proj[rows]
+        feats = np.dot(relu_(pre), self.w_out)
+        feats += self.b_out
+        np.maximum(feats, 0, out=feats)
+        feats *= weight[rows, cols][:, None]
+        return np.maximum.reduceat(feats, np.searchsorted(rows, np.arange(len(weight))), axis=0)
 
 
 def group_weights(obs: np.ndarray, same_group: np.ndarray) -> np.ndarray:
@@ -326,9 +358,12 @@ class FastGenerator:
                                 np.tile(np.concatenate([rel_t[-1], context.T]), (1, k)), noise.T])
         hs = np.empty((t_pred, 1 + context.shape[1] + noise.shape[1], k * p), np.float32)
         hs[:, 0] = 1
-        h, c = _cell(np.dot(self.first_w, first), None, out=hs[0, 1:])
-        for t in range(1, t_pred):
-            h, c = _cell(np.dot(self.step_w, hs[t - 1]), c, out=hs[t, 1:])
+        if kernels.AVAILABLE:
+            kernels.sgan_decode(self.first_w, first, self.step_w, hs)
+        else:
+            h, c = _cell(np.dot(self.first_w, first), None, out=hs[0, 1:])
+            for t in range(1, t_pred):
+                h, c = _cell(np.dot(self.step_w, hs[t - 1]), c, out=hs[t, 1:])
         rel = self.out_w @ hs  # (T, 2, K·P)
         return rel.reshape(t_pred, 2, k, p).transpose(2, 3, 0, 1)
 
@@ -348,10 +383,16 @@ class FastGenerator:
         k = len(noise) // p
         pos, goal = np.tile(last.T, (1, k)), np.tile(goals.T, (1, k))
         per_agent = np.concatenate([rel_t[-1].T, goals - last, np.ones((p, 1), np.float32), intent, force], axis=1)
-        state = np.concatenate([np.tile(per_agent.T, (1, k)), noise.T])
+        # C order whatever the inputs' (numpy keeps F order for F-ordered inputs): the cells
+        # write their outputs into row blocks of it
+        state = np.ascontiguousarray(np.concatenate([np.tile(per_agent.T, (1, k)), noise.T]))
         rel, to_goal = state[:2], state[2:4]
         intent_in, hidden = state[: 5 + hd], state[4:]  # hidden: [1, h_intent, h_force]
         out = np.empty((t_pred, 2, k * p), np.float32)
+        if kernels.AVAILABLE:
+            kernels.navigan_decode(self.intent_w, self.force_w, self.out_w, state, pos, goal, hd,
+                                   c.mix == "attention", out)
+            return out.reshape(t_pred, 2, k, p).transpose(2, 3, 0, 1)
         c_i = c_f = None
         for t in range(t_pred):
             _, c_i = _cell(np.dot(self.intent_w, intent_in), c_i, out=state[5 : 5 + hd])
@@ -375,15 +416,23 @@ class FastGenerator:
         positions, noise drawn from ``generator`` as the torch path draws it."""
         c = self.config
         real = np.asarray(mask[0], bool)
-        scene = obs[0][real]
+        every = bool(real.all())  # the usual case: no padding to index away
+        scene = obs[0] if every else obs[0][real]
         out = np.zeros((num_samples, 1, len(real), c.pred_len, 2))
         if not len(scene):
             return out
         noise = scene_noise(num_samples, len(scene), c.noise_dim, c.noise_type, generator)
+        if self.uses_groups:
+            same_group = np.asarray(same_group[0], bool)
+            same_group = same_group if every else same_group[np.ix_(real, real)]
         rel = self.displacements(
             scene, noise,
-            goals=goals[0][real] if self.uses_goals else None,
-            same_group=np.asarray(same_group[0], bool)[np.ix_(real, real)] if self.uses_groups else None,
+            goals=(goals[0] if every else goals[0][real]) if self.uses_goals else None,
+            same_group=same_group if self.uses_groups else None,
         )
-        out[:, 0, real] = scene[:, -1, None, :] + np.cumsum(rel, axis=2)
+        positions = scene[:, -1, None, :] + np.cumsum(rel, axis=2)
+        if every:
+            out[:, 0] = positions
+        else:
+            out[:, 0, real] = positions
         return out

@@ -26,6 +26,7 @@ from groupnav.data.splits import check_split, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
 from groupnav.eval.prediction import evaluate_predictor, goals_for
+from groupnav.predict.augment import augment_windows, random_step_goals
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
 from groupnav.predict.losses import smoothed_bce, variety_loss
@@ -33,8 +34,9 @@ from groupnav.predict.neural import GeneratorPredictor, build_networks, data_pro
 from groupnav.predict.sgan import integrate
 
 
-# train_goal → the evaluation goal mode giving the same goals
-TRAIN_GOALS = {"final": "oracle", "cv": "cv", "destination": "destination"}
+# train_goal → the evaluation goal mode giving the same goals (for "random-step", whose
+# goals change every batch, the final step's: validation uses the oracle goal)
+TRAIN_GOALS = {"final": "oracle", "cv": "cv", "destination": "destination", "random-step": "oracle"}
 
 
 @dataclass
@@ -64,7 +66,21 @@ class TrainConfig:
     max_minutes: float = 0.0  # wall-clock budget (0: none); the run stops cleanly and can resume
     # goal-conditioned models: "final" (true final position), "cv" (extrapolated) or
     # "destination" (the end of the pedestrian's whole track, as a robot's goal)
+    # "destination" (the end of the pedestrian's whole track, as a robot's goal) or
+    # "random-step" (the true position at a step drawn from goal_step_min … goal_step_max
+    # per agent and batch: the original Navi-GAN recipe)
     train_goal: str = "final"
+    goal_step_min: int = 3
+    goal_step_max: int = 8
+    # The losses see a random horizon of train_horizon_min … train_horizon_max predicted
+    # steps per batch (the original recipe: 2–4); 0 = always pred_len.
+    train_horizon_min: int = 0
+    train_horizon_max: int = 0
+    mirror_flip: bool = False  # reflect each window across x and/or y at random (original recipe)
+    # Scale each window about its centre by a log-uniform factor in [scale_min, scale_max]:
+    # other speeds or sampling steps (1, 1: off).
+    scale_min: float = 1.0
+    scale_max: float = 1.0
     model_overrides: dict = field(default_factory=dict)  # architecture keys (SGANConfig)
 
     def __post_init__(self) -> None:
@@ -77,6 +93,15 @@ class TrainConfig:
         for name in ("batch_size", "epochs", "best_k", "eval_every", "d_steps", "val_samples"):
             if getattr(self, name) < 1:
                 raise GroupnavError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not 1 <= self.goal_step_min <= self.goal_step_max <= self.pred_len:
+            raise GroupnavError(f"goal steps must satisfy 1 <= goal_step_min <= goal_step_max <= pred_len "
+                                f"({self.pred_len}), got {self.goal_step_min} … {self.goal_step_max}")
+        if (self.train_horizon_min, self.train_horizon_max) != (0, 0) and not (
+                1 <= self.train_horizon_min <= self.train_horizon_max <= self.pred_len):
+            raise GroupnavError(f"train horizons must be 0, 0 (off) or 1 <= train_horizon_min <= train_horizon_max "
+                                f"<= pred_len ({self.pred_len}), got {self.train_horizon_min} … {self.train_horizon_max}")
+        if not 0 < self.scale_min <= self.scale_max:
+            raise GroupnavError(f"scales must satisfy 0 < scale_min <= scale_max, got {self.scale_min} … {self.scale_max}")
 
 
 def coerce_value(name: str, raw: str, kind: type):
@@ -159,11 +184,12 @@ def variety_step(generator, batch, best_k: int, noise: torch.Generator) -> tuple
     """
     context = generator.encode(batch)
     z = generator.noise(batch, best_k, noise)
-    p = batch.num_agents
+    p, horizon = batch.num_agents, batch.future_rel.shape[1]
     with torch.no_grad():
-        _, best = variety_loss(generator.decode(batch, context, z), batch.future_rel, batch.scene, batch.num_scenes)
+        samples = generator.decode(batch, context, z)[:, :, :horizon]
+        _, best = variety_loss(samples, batch.future_rel, batch.scene, batch.num_scenes)
     rows = best[batch.scene] * p + torch.arange(p, device=z.device)
-    chosen = generator.decode(batch, context, torch.cat([z[rows], z[(best_k - 1) * p :]]))
+    chosen = generator.decode(batch, context, torch.cat([z[rows], z[(best_k - 1) * p :]]))[:, :, :horizon]
     loss, _ = variety_loss(chosen[:1], batch.future_rel, batch.scene, batch.num_scenes)
     return loss, chosen[1]
 
@@ -171,7 +197,8 @@ def variety_step(generator, batch, best_k: int, noise: torch.Generator) -> tuple
 def train_step(generator, discriminator, opt_g, opt_d, batch, config: TrainConfig, noise: torch.Generator) -> dict:
     """One iteration: ``d_steps`` discriminator steps, then one generator step.
 
-    Returns the losses. The generator is stepped only when they are finite, so a
+    The losses and the discriminator see the batch's horizon (``batch.future``, which may
+    be shorter than the generator's ``pred_len``). Returns the losses. The generator is stepped only when they are finite, so a
     diverging batch leaves its weights as they were.
     """
     losses: dict[str, float] = {}
@@ -185,7 +212,7 @@ def train_step(generator, discriminator, opt_g, opt_d, batch, config: TrainConfi
     if config.adv_weight > 0:
         for _ in range(config.d_steps):
             with torch.no_grad():
-                fake_rel = generator(batch, 1, noise)[0]
+                fake_rel = generator(batch, 1, noise)[0][:, : batch.future_rel.shape[1]]
             loss_d = smoothed_bce(discriminator(real_traj, real_rel, batch), True, noise) + smoothed_bce(
                 score(fake_rel), False, noise
             )
@@ -212,6 +239,23 @@ def train_step(generator, discriminator, opt_g, opt_d, batch, config: TrainConfi
     return losses
 
 
+def _batch_windows(config: TrainConfig, windows, idx: np.ndarray, goals: np.ndarray | None, random_goals: bool,
+                   iteration: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """The windows of one batch with the recipe's goals, augmentations and horizon, drawn
+    from (seed, iteration): a resumed run sees the same batches."""
+    rng = np.random.default_rng([config.seed, iteration, 1])
+    traj, mask = windows.traj[idx], windows.mask[idx]
+    if random_goals:
+        goals = random_step_goals(traj, config.obs_len, (config.goal_step_min, config.goal_step_max), rng)
+    elif goals is not None:
+        goals = goals[idx]
+    traj, goals = augment_windows(traj, mask, config.obs_len, goals, rng, config.mirror_flip,
+                                  (config.scale_min, config.scale_max))
+    if config.train_horizon_max > 0:
+        traj = traj[:, :, : config.obs_len + int(rng.integers(config.train_horizon_min, config.train_horizon_max + 1))]
+    return traj, goals
+
+
 def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
           data_dir: str | os.PathLike | None = None, progress: bool = True) -> dict:
     """Train; returns a summary with the best validation metrics and timing."""
@@ -235,7 +279,8 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
 
     uses_goals = getattr(generator, "uses_goals", False)
     goal_mode = TRAIN_GOALS[config.train_goal] if uses_goals else "none"
-    train_goals = goals_for(train_set, goal_mode)
+    random_goals = uses_goals and config.train_goal == "random-step"
+    train_goals = None if random_goals else goals_for(train_set, goal_mode)
     same_group = windows_same_group(train_set) if getattr(arch, "pooling", "") == "group" else None
 
     per_epoch = math.ceil(train_set.num_windows / config.batch_size)
@@ -272,9 +317,9 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
         epoch, step = divmod(iteration, per_epoch)
         order = _epoch_order(config.seed, epoch, train_set.num_windows)
         idx = order[step * config.batch_size : (step + 1) * config.batch_size]
+        traj, goals = _batch_windows(config, train_set, idx, train_goals, random_goals, iteration)
         batch = make_batch(
-            train_set.traj[idx], train_set.mask[idx], config.obs_len, device,
-            goals=None if train_goals is None else train_goals[idx],
+            traj, train_set.mask[idx], config.obs_len, device, goals=goals,
             same_group=None if same_group is None else same_group[idx],
         )
         losses = train_step(generator, discriminator, opt_g, opt_d, batch, config, noise)

@@ -1,0 +1,296 @@
+"""Compiled kernels of the one-scene fast paths (numba; optional: ``pip install groupnav[fast]``).
+
+On the robot the group classifier and the predictor run on one small scene per plan,
+where numpy and torch calls cost more in dispatch than in arithmetic. In
+``predict/fast.py`` an LSTM cell is eight numpy or torch calls on a (4h, P) array
+of a few thousand floats: each call costs a few microseconds of dispatch, more than
+its arithmetic. Here a whole encoder or decoder is one compiled loop, and so is
+pool_net's pair layer; the products stay with BLAS. The sigmoid uses
+a vectorisable float32 exp (Cephes' ``expf``: range reduction by ln 2, a degree-6
+polynomial, the power of two built in the exponent bits; within 2 ulp of the exact
+exp on the clamped range), which is what lets the compiler run the loop in SIMD.
+
+In ``groups/fast.py`` the pair features of a fully observed scene (about 50 numpy
+calls on (T, pairs) arrays) and the RBF SVM are one compiled loop over the pairs in the
+classifier's gate.
+
+``AVAILABLE`` is False when numba is not installed; the fast paths then keep their
+numpy operations, which compute the same functions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # the numpy fast path remains
+    numba = None
+
+AVAILABLE = numba is not None
+
+if AVAILABLE:
+    f32 = np.float32
+    _jit = numba.njit(fastmath=True, boundscheck=False, error_model="numpy", cache=True, nogil=True)
+
+    @numba.njit(fastmath=True, inline="always")
+    def _exp_parts(v):
+        """exp(v) as (mantissa part, exponent bits): their product, once the bits are read
+        as float32, is exp(v). Rounding n with a branch (not a magic constant, which
+        fastmath would fold away) keeps |r| <= ln2 / 2."""
+        v = min(max(v, f32(-87.0)), f32(88.0))
+        y = v * f32(1.44269504)
+        n = np.int32(y + f32(0.5)) if y >= 0 else np.int32(y - f32(0.5))
+        fn = f32(n)
+        r = v - fn * f32(0.693359375) + fn * f32(2.12194440e-4)
+        p = f32(1.9875691500e-4)
+        p = p * r + f32(1.3981999507e-3)
+        p = p * r + f32(8.3334519073e-3)
+        p = p * r + f32(4.1665795894e-2)
+        p = p * r + f32(1.6666665459e-1)
+        p = p * r + f32(5.0000001201e-1)
+        return p * r * r + r + f32(1.0), (n + np.int32(127)) << np.int32(23)
+
+    @_jit
+    def _sigmoid(x, bits):
+        """x ← σ(x) in place (1-D); ``bits`` int32 scratch of at least its size."""
+        n = x.size
+        for i in range(n):
+            e, b = _exp_parts(-x[i])
+            x[i] = e
+            bits[i] = b
+        scale = bits.view(np.float32)
+        for i in range(n):
+            x[i] = f32(1.0) / (f32(1.0) + x[i] * scale[i])
+
+    @_jit
+    def lstm_cell(gates, g0, c, c0, h, h0, d, first):
+        """``fast._cell`` in one pass on C-contiguous float32 (rows, R) arrays: the gates are
+        rows g0 … g0 + 4d of ``gates`` (pre-activations, torch's gate order, cell-gate block
+        doubled; overwritten), the cell state rows c0 … c0 + d of c (updated in place;
+        ``first``: a zero state, c's input ignored), the output goes to rows h0 … h0 + d of
+        h. The loops run over flat slices (offset indices would stop the SIMD code)."""
+        r = gates.shape[1]
+        n = d * r
+        g = gates.reshape(-1)[g0 * r : (g0 + 4 * d) * r]
+        cf = c.reshape(-1)[c0 * r : c0 * r + n]
+        hf = h.reshape(-1)[h0 * r : h0 * r + n]
+        g_in, g_forget, g_cell, g_out = g[:n], g[n : 2 * n], g[2 * n : 3 * n], g[3 * n :]
+        bits = np.empty(4 * n, np.int32)
+        _sigmoid(g, bits)
+        for i in range(n):
+            cell_in = g_in[i] * (f32(2.0) * g_cell[i] - f32(1.0))  # σ(i) · tanh(cell gate)
+            ci = cell_in if first else g_forget[i] * cf[i] + cell_in
+            cf[i] = ci
+            g_in[i] = f32(2.0) * ci
+        _sigmoid(g_in, bits)  # tanh c = 2σ(2c) − 1
+        for i in range(n):
+            hf[i] = g_out[i] * (f32(2.0) * g_in[i] - f32(1.0))
+
+    @_jit
+    def lstm_sequence(rel, w_x, b, k1, w_h, h, c):
+        """n LSTMs of hidden size d side by side over displacements rel (T, 2, R) from step 1
+        on: gates = w_x · rel[t] + w_h[k] · h + b, LSTM k in rows k·4d … of w_x (n·4d, 2),
+        b and k1 (n·4d, 1); step 1's recurrent term and bias are k1 (its state h1 is the
+        same for all). h and c (n·d, R): c holds the state after step 0 and both end as
+        the state after the last step."""
+        n, g4, d = w_h.shape
+        r = rel.shape[2]
+        for t in range(1, rel.shape[0]):
+            for k in range(n):
+                if t == 1:
+                    gates = np.empty((g4, r), np.float32)
+                    for row in range(g4):
+                        gates[row] = k1[k * g4 + row, 0]
+                else:
+                    gates = np.dot(w_h[k], h[k * d : (k + 1) * d])
+                for row in range(g4):
+                    wx0, wx1, bias = w_x[k * g4 + row, 0], w_x[k * g4 + row, 1], b[k * g4 + row, 0]
+                    line = gates[row]
+                    for q in range(r):
+                        line[q] += wx0 * rel[t, 0, q] + wx1 * rel[t, 1, q] + (bias if t > 1 else f32(0.0))
+                lstm_cell(gates, 0, c, k * d, h, k * d, d, False)
+
+    @_jit
+    def sgan_decode(first_w, first, step_w, hs):
+        """Social GAN's decoder: hs (T, 1 + d, R) receives the states [1, h] (row 0 already 1);
+        step 0's gates are first_w · first, step t's step_w · hs[t − 1]."""
+        c = np.empty((hs.shape[1] - 1, hs.shape[2]), np.float32)
+        d = c.shape[0]
+        lstm_cell(np.dot(first_w, first), 0, c, 0, hs[0], 1, d, True)
+        for t in range(1, hs.shape[0]):
+            lstm_cell(np.dot(step_w, hs[t - 1]), 0, c, 0, hs[t], 1, d, False)
+
+    @_jit
+    def navigan_decode(intent_w, force_w, out_w, state, pos, goal, d, attention, out):
+        """Navi-GAN's decoder (``FastGenerator._navigan``): state (5 + 2d + noise, R) rows
+        [rel, goal − pos, 1, h_intent, h_force], pos and goal (2, R); out (T, 2, R) gets the
+        displacements. ``attention``: mix the two branches by the sigmoid of out_w's last row."""
+        r = state.shape[1]
+        c_i = np.empty((d, r), np.float32)
+        c_f = np.empty((state.shape[0] - 5 - d, r), np.float32)
+        for t in range(out.shape[0]):
+            lstm_cell(np.dot(intent_w, state[: 5 + d]), 0, c_i, 0, state, 5, d, t == 0)
+            lstm_cell(np.dot(force_w, state[4:]), 0, c_f, 0, state, 5 + d, c_f.shape[0], t == 0)
+            mixed = np.dot(out_w, state[4:])
+            for q in range(r):
+                for a in range(2):
+                    if attention:
+                        w = f32(1.0) / (f32(1.0) + np.exp(-mixed[4, q]))
+                        v = mixed[2 + a, q] + (mixed[a, q] - mixed[2 + a, q]) * w
+                    else:
+                        v = mixed[a, q]
+                    state[a, q] = v
+                    pos[a, q] += v
+                    state[2 + a, q] = goal[a, q] - pos[a, q]
+                    out[t, a, q] = v
+
+    POOL_BLOCK = 4  # agents i per block of pool_net's pair layer: 4 · 31 pairs × 512 floats stay in L2
+
+    @_jit
+    def pool_net(per_j, pos, a, w_out, b_out, buf, out):
+        """out[i] ← max_j max(w_out · max(per_j[j] + a·(pos[j] − pos[i]), 0) + b_out, 0):
+        pool_net's pair layer (per_j: each agent's hidden and bias terms, a (2, hidden) the
+        folded position embedding), ReLUs and max over j, by blocks of POOL_BLOCK agents i
+        whose pair activations (``buf``, (POOL_BLOCK · P, hidden)) stay in cache for the product."""
+        p, m = per_j.shape
+        d = w_out.shape[1]
+        proj = np.empty((p, m), np.float32)  # a · pos of every agent
+        for i in range(p):
+            for k in range(m):
+                proj[i, k] = a[0, k] * pos[i, 0] + a[1, k] * pos[i, 1]
+        for j in range(p):
+            per_j[j] += proj[j]
+        for i0 in range(0, p, POOL_BLOCK):
+            rows = min(POOL_BLOCK, p - i0)
+            for bi in range(rows):
+                v = proj[i0 + bi]
+                for j in range(p):
+                    line, u = buf[bi * p + j], per_j[j]
+                    for k in range(m):
+                        x = u[k] - v[k]
+                        line[k] = x if x > f32(0.0) else f32(0.0)
+            feats = np.dot(buf[: rows * p], w_out)
+            for bi in range(rows):
+                best = out[i0 + bi]
+                best[:] = f32(0.0)  # the max of ReLU outputs
+                for j in range(p):
+                    for k in range(d):
+                        x = feats[bi * p + j, k] + b_out[k]
+                        if x > best[k]:
+                            best[k] = x
+
+    @numba.njit(cache=True, nogil=True)
+    def pair_features(positions, rows, cols, dt, s0, out):
+        """``features.time_major_features`` of pairs (rows[q], cols[q]) of agents observed at
+        every sample, positions (P, T, 2) float64, velocities by ``agent_velocities``; into
+        out (Q, 12). Same formulas, same order of operations per sample (float64, no fastmath)."""
+        p, n_t, _ = positions.shape
+        vel = np.empty((p, n_t, 2))
+        for a in range(p):
+            for d in range(2):
+                for t in range(n_t):
+                    if n_t == 1:
+                        vel[a, t, d] = 0.0
+                    elif t == 0:
+                        vel[a, t, d] = (positions[a, 1, d] - positions[a, 0, d]) / dt
+                    elif t == n_t - 1:
+                        vel[a, t, d] = (positions[a, t, d] - positions[a, t - 1, d]) / dt
+                    else:
+                        vel[a, t, d] = ((positions[a, t, d] - positions[a, t - 1, d]) / dt
+                                        + (positions[a, t + 1, d] - positions[a, t, d]) / dt) / 2.0
+        s0sq = s0 * s0
+        w = 1.0 / n_t
+        dist = np.empty(n_t)
+        for q in range(len(rows)):
+            i, j = rows[q], cols[q]
+            sums = np.zeros(9)
+            for t in range(n_t):
+                dx = positions[j, t, 0] - positions[i, t, 0]
+                dy = positions[j, t, 1] - positions[i, t, 1]
+                ax, ay = vel[i, t, 0], vel[i, t, 1]
+                bx, by = vel[j, t, 0], vel[j, t, 1]
+                d = np.sqrt(dx * dx + dy * dy)
+                si2, sj2 = ax * ax + ay * ay, bx * bx + by * by
+                si, sj = np.sqrt(si2), np.sqrt(sj2)
+                dspeed = abs(si - sj)
+                smin_sq = min(si2, sj2)
+                dot = ax * bx + ay * by
+                heading = smin_sq / (smin_sq + s0sq) * (1.0 - dot / max(si * sj, 1e-12))
+                ex, ey = ax - bx, ay - by
+                dvel = np.sqrt(ex * ex + ey * ey)
+                wx, wy = ax + bx, ay + by
+                walk_sq = wx * wx + wy * wy
+                side = walk_sq / (walk_sq + 4 * s0sq) * (abs(dx * wy - dy * wx) / max(d * np.sqrt(walk_sq), 1e-9))
+                tt = t * dt
+                dist[t] = d
+                for k, v in enumerate((d, dspeed, dvel, heading, side, dot, si2, sj2, tt)):
+                    sums[k] += v * w
+                if t == n_t - 1:
+                    out[q, 0], out[q, 1], out[q, 2] = d, dspeed, heading
+            mean_d, mean_t = sums[0], sums[8]
+            var_d = var_t = cov = 0.0
+            for t in range(n_t):
+                dc, tc = dist[t] - mean_d, t * dt - mean_t
+                var_d += dc * dc * w
+                var_t += tc * tc * w
+                cov += dc * tc * w
+            out[q, 3] = mean_d
+            out[q, 4] = cov / var_t if var_t > 0 else 0.0
+            out[q, 5], out[q, 6], out[q, 7] = sums[1], sums[2], sums[3]
+            out[q, 8] = sums[5] / np.sqrt(sums[6] * sums[7] + s0sq * s0sq)
+            out[q, 9] = sums[4]
+            out[q, 10] = np.sqrt(var_d)
+            out[q, 11] = 1.0
+
+    @_jit
+    def rbf_decision(features, mean, scale, sv_t, dual, gamma, out):
+        """out[q] ← Σ_s dual[s] · exp(−γ‖z_q − sv_s‖²) with z the standardised features; sv_t
+        (F, S) float32, feature-major, so the loop over support vectors runs in SIMD."""
+        n_f, n_s = sv_t.shape
+        z = np.empty(n_f, np.float32)
+        acc = np.empty(n_s, np.float32)
+        bits = np.empty(n_s, np.int32)
+        g = f32(gamma)
+        for q in range(features.shape[0]):
+            for k in range(n_f):
+                z[k] = f32((features[q, k] - mean[k]) / scale[k])
+            for s in range(n_s):
+                acc[s] = f32(0.0)
+            for k in range(n_f):
+                zk = z[k]
+                for s in range(n_s):
+                    diff = zk - sv_t[k, s]
+                    acc[s] += diff * diff
+            for s in range(n_s):
+                e, b = _exp_parts(-g * acc[s])
+                acc[s] = e
+                bits[s] = b
+            scale_bits = bits.view(np.float32)
+            total = f32(0.0)
+            for s in range(n_s):
+                total += dual[s] * acc[s] * scale_bits[s]
+            out[q] = total
+
+
+def warm_up() -> None:
+    """Compile (and cache on disk) every kernel by running the one-scene fast paths once on
+    a small random scene: numba compiles at first call, 10–20 s on a 2-core machine."""
+    import torch
+
+    from groupnav.groups.fast import scene_same_group
+    from groupnav.predict.neural import GeneratorPredictor, build_networks, model_config
+
+    rng = np.random.default_rng(0)
+    obs = np.cumsum(rng.normal(0, 0.3, size=(1, 4, 8, 2)), axis=2)
+    mask, goals = np.ones((1, 4), bool), obs[:, :, -1] + 1
+    scene_same_group(obs[0])
+    for model in ("sgan-p", "group-navigan", "navigan"):
+        torch.manual_seed(0)
+        predictor = GeneratorPredictor(model, build_networks(model_config(model))[0], fast=True)
+        predictor.predict(obs, mask, 8, 1, goals=goals, rng=rng)
+
+
+if __name__ == "__main__":
+    if AVAILABLE:
+        warm_up()
