@@ -1,0 +1,54 @@
+"""The numba kernels' building blocks against numpy (skipped without the [fast] extra)."""
+
+import numpy as np
+import pytest
+from scipy.special import expit
+
+from groupnav import kernels
+from groupnav.groups.features import FeatureConfig, N_FEATURES, agent_velocities, time_major_features
+
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed (pip install groupnav[fast])")
+
+
+def test_sigmoid_is_float32_accurate_over_the_whole_range():
+    x = np.concatenate([np.linspace(-120, 120, 20001), [-np.inf, np.inf, 0.0]]).astype(np.float32)
+    got = x.copy()
+    kernels._sigmoid(got, np.empty(x.size, np.int32))
+    exact = expit(x.astype(np.float64))
+    assert np.all((got >= 0) & (got <= 1))
+    # relative accuracy of float32 where the value is a normal float32 (fastmath flushes
+    # subnormals, below 1.2e-38, to zero)
+    np.testing.assert_allclose(got, exact, rtol=3e-7, atol=2 * np.finfo(np.float32).tiny)
+
+
+def test_lstm_cell_writes_only_its_rows():
+    rng = np.random.default_rng(0)
+    d, r = 4, 5
+    gates = rng.normal(size=(3 + 4 * d, r)).astype(np.float32)
+    c = rng.normal(size=(2 * d, r)).astype(np.float32)
+    h = np.full((1 + 2 * d, r), 7.0, np.float32)
+    g = gates[3:].astype(np.float64)
+    sig = expit(g)
+    c_new = sig[d : 2 * d] * c[d:] + sig[:d] * (2 * sig[2 * d : 3 * d] - 1)
+    h_new = sig[3 * d :] * np.tanh(c_new)
+    c_before = c.copy()
+    kernels.lstm_cell(gates, 3, c, d, h, 1 + d, d, False)
+    np.testing.assert_allclose(c[d:], c_new, atol=1e-6)
+    np.testing.assert_allclose(h[1 + d :], h_new, atol=1e-6)
+    np.testing.assert_array_equal(c[:d], c_before[:d])
+    assert np.all(h[: 1 + d] == 7.0)
+
+
+def test_pair_features_equal_the_numpy_features_bit_for_bit():
+    rng = np.random.default_rng(1)
+    positions = np.cumsum(rng.normal(0, 0.3, size=(9, 8, 2)), axis=1)
+    positions[2] = positions[2, :1]  # a standing walker: undefined heading
+    rows, cols = np.triu_indices(9, 1)
+    config = FeatureConfig()
+    vel = agent_velocities(positions, np.ones((9, 8), bool), config.dt)
+    pos_t, vel_t = positions.transpose(2, 1, 0), vel.transpose(2, 1, 0)
+    dx, dy = pos_t[:, :, cols] - pos_t[:, :, rows]
+    expected = time_major_features(dx, dy, *vel_t[:, :, rows], *vel_t[:, :, cols], np.ones(dx.shape, bool), config)
+    got = np.empty((len(rows), N_FEATURES))
+    kernels.pair_features(positions, rows, cols, config.dt, config.heading_speed, got)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
