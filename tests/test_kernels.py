@@ -39,7 +39,7 @@ def test_lstm_cell_writes_only_its_rows():
     assert np.all(h[: 1 + d] == 7.0)
 
 
-def test_pair_features_equal_the_numpy_features_bit_for_bit():
+def test_pair_features_equal_the_numpy_features():
     rng = np.random.default_rng(1)
     positions = np.cumsum(rng.normal(0, 0.3, size=(9, 8, 2)), axis=1)
     positions[2] = positions[2, :1]  # a standing walker: undefined heading
@@ -52,3 +52,11 @@ def test_pair_features_equal_the_numpy_features_bit_for_bit():
     got = np.empty((len(rows), N_FEATURES))
     kernels.pair_features(positions, rows, cols, config.dt, config.heading_speed, got)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_kernels_refuse_shapes_that_do_not_fit():
+    gates = np.zeros((16, 5), np.float32)
+    with pytest.raises(ValueError, match="row ranges"):
+        kernels.lstm_cell(gates, 0, np.zeros((4, 5), np.float32), 1, np.zeros((4, 5), np.float32), 0, 4, False)
+    with pytest.raises(ValueError, match="row ranges"):
+        kernels.lstm_cell(gates, 0, np.zeros((4, 5), np.float32), 0, np.zeros((4, 6), np.float32), 0, 4, False)

@@ -29,9 +29,21 @@ except ImportError:  # the numpy fast path remains
 
 AVAILABLE = numba is not None
 
+
+def _can_cache() -> bool:
+    """numba refuses ``cache=True`` where it finds no writable cache folder (a read-only
+    install without a writable home): compile at every start there instead of failing."""
+    try:
+        numba.njit(cache=True)(lambda: 0)
+    except RuntimeError:
+        return False
+    return True
+
+
 if AVAILABLE:
     f32 = np.float32
-    _jit = numba.njit(fastmath=True, boundscheck=False, error_model="numpy", cache=True, nogil=True)
+    _CACHE = _can_cache()
+    _jit = numba.njit(fastmath=True, boundscheck=False, error_model="numpy", cache=_CACHE, nogil=True)
 
     @numba.njit(fastmath=True, inline="always")
     def _exp_parts(v):
@@ -71,6 +83,9 @@ if AVAILABLE:
         ``first``: a zero state, c's input ignored), the output goes to rows h0 … h0 + d of
         h. The loops run over flat slices (offset indices would stop the SIMD code)."""
         r = gates.shape[1]
+        if (gates.shape[0] < g0 + 4 * d or c.shape[0] < c0 + d or h.shape[0] < h0 + d
+                or c.shape[1] != r or h.shape[1] != r):
+            raise ValueError("lstm_cell: the row ranges or column counts do not fit the arrays")
         n = d * r
         g = gates.reshape(-1)[g0 * r : (g0 + 4 * d) * r]
         cf = c.reshape(-1)[c0 * r : c0 * r + n]
@@ -134,12 +149,9 @@ if AVAILABLE:
             lstm_cell(np.dot(force_w, state[4:]), 0, c_f, 0, state, 5 + d, c_f.shape[0], t == 0)
             mixed = np.dot(out_w, state[4:])
             for q in range(r):
+                w = f32(1.0) / (f32(1.0) + np.exp(-mixed[4, q])) if attention else f32(0.0)
                 for a in range(2):
-                    if attention:
-                        w = f32(1.0) / (f32(1.0) + np.exp(-mixed[4, q]))
-                        v = mixed[2 + a, q] + (mixed[a, q] - mixed[2 + a, q]) * w
-                    else:
-                        v = mixed[a, q]
+                    v = mixed[2 + a, q] + (mixed[a, q] - mixed[2 + a, q]) * w if attention else mixed[a, q]
                     state[a, q] = v
                     pos[a, q] += v
                     state[2 + a, q] = goal[a, q] - pos[a, q]
@@ -155,6 +167,9 @@ if AVAILABLE:
         whose pair activations (``buf``, (POOL_BLOCK · P, hidden)) stay in cache for the product."""
         p, m = per_j.shape
         d = w_out.shape[1]
+        if (pos.shape[0] != p or a.shape[1] != m or w_out.shape[0] != m or b_out.shape[0] != d
+                or out.shape[0] != p or out.shape[1] != d or buf.shape[0] < POOL_BLOCK * p or buf.shape[1] != m):
+            raise ValueError("pool_net: array shapes do not fit")
         proj = np.empty((p, m), np.float32)  # a · pos of every agent
         for i in range(p):
             for k in range(m):
@@ -180,12 +195,14 @@ if AVAILABLE:
                         if x > best[k]:
                             best[k] = x
 
-    @numba.njit(cache=True, nogil=True)
+    @numba.njit(cache=_CACHE, nogil=True)
     def pair_features(positions, rows, cols, dt, s0, out):
         """``features.time_major_features`` of pairs (rows[q], cols[q]) of agents observed at
         every sample, positions (P, T, 2) float64, velocities by ``agent_velocities``; into
         out (Q, 12). Same formulas, same order of operations per sample (float64, no fastmath)."""
         p, n_t, _ = positions.shape
+        if out.shape[0] != len(rows) or len(cols) != len(rows) or out.shape[1] != 12:
+            raise ValueError("pair_features: array shapes do not fit")
         vel = np.empty((p, n_t, 2))
         for a in range(p):
             for d in range(2):
@@ -248,6 +265,9 @@ if AVAILABLE:
         """out[q] ← Σ_s dual[s] · exp(−γ‖z_q − sv_s‖²) with z the standardised features; sv_t
         (F, S) float32, feature-major, so the loop over support vectors runs in SIMD."""
         n_f, n_s = sv_t.shape
+        if features.shape[1] != n_f or mean.shape[0] != n_f or scale.shape[0] != n_f or dual.shape[0] != n_s \
+                or out.shape[0] != features.shape[0]:
+            raise ValueError("rbf_decision: array shapes do not fit")
         z = np.empty(n_f, np.float32)
         acc = np.empty(n_s, np.float32)
         bits = np.empty(n_s, np.int32)

@@ -56,7 +56,8 @@ def test_random_step_goals_are_true_future_positions_in_range():
 
 def test_recipe_config_errors():
     with pytest.raises(GroupnavError, match="goal steps"):
-        load_train_config(overrides=["goal_step_min=0"])
+        load_train_config(overrides=["train_goal=random-step", "goal_step_min=0"])
+    assert load_train_config(overrides=["pred_len=4"]).pred_len == 4  # goal steps only matter for random-step
     with pytest.raises(GroupnavError, match="train horizons"):
         load_train_config(overrides=["train_horizon_min=3", "train_horizon_max=2"])
     with pytest.raises(GroupnavError, match="scales"):

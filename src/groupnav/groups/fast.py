@@ -43,8 +43,9 @@ def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = None) -> np.ndarray:
     """p(same group) (P, P) of P agents observed at every sample, (P, T, 2); as
-    ``predict_proba`` (the features bit for bit, the kernel sums to float32 rounding)."""
+    ``predict_proba`` (the features to float64 rounding, the kernel sums to float32 rounding)."""
     config = model.feature_config if dt is None else replace(model.feature_config, dt=dt)
+    positions = np.ascontiguousarray(positions, dtype=float)  # both paths in float64
     p, n_t = positions.shape[:2]
     rows, cols = _pairs(p)
     last = positions[:, -1]
@@ -56,7 +57,7 @@ def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = 
     compiled = kernels.AVAILABLE and model.kernel == "rbf"
     if compiled:
         feats = np.empty((len(rows), N_FEATURES))
-        kernels.pair_features(np.ascontiguousarray(positions, dtype=float), rows, cols, config.dt,
+        kernels.pair_features(positions, rows, cols, config.dt,
                               config.heading_speed, feats)
     else:
         vel = agent_velocities(positions, np.ones((p, n_t), bool), config.dt)
@@ -69,7 +70,7 @@ def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = 
         if compiled:
             decision = np.empty(int(scored.sum()), np.float32)
             kernels.rbf_decision(feats[scored], model.mean, model.scale, model._sv_t32, model._dual32, model.gamma, decision)
-            decision = decision + model.intercept
+            decision = decision.astype(float) + model.intercept
         else:
             decision = model.decision_function(feats[scored], exp=_exp)
         p_pairs[scored] = expit(model.platt_a * decision + model.platt_b)

@@ -243,7 +243,7 @@ class _Pool:
 def group_weights(obs: np.ndarray, same_group: np.ndarray) -> np.ndarray:
     """``navigan.group_pool_weights`` of one scene as a (P, P) matrix: I_ij · cos(θ_i − θ_j),
     self-pairs 1, the cosine replaced by 1 when either agent is slower than 0.1 m/s."""
-    vel = obs[:, -1] - obs[:, -2]
+    vel = obs[:, -1] - obs[:, -2] if obs.shape[1] > 1 else np.zeros_like(obs[:, 0])  # one sample: no heading
     speed = np.sqrt((vel * vel).sum(1))
     cos = np.dot(vel, vel.T) / np.maximum(speed[:, None] * speed[None, :], np.float32(1e-12))
     moving = speed >= MIN_HEADING_STEP
@@ -423,6 +423,8 @@ class FastGenerator:
             return out
         noise = scene_noise(num_samples, len(scene), c.noise_dim, c.noise_type, generator)
         if self.uses_groups:
+            if same_group is None:
+                raise ValueError("group pooling needs the same-group flags")
             same_group = np.asarray(same_group[0], bool)
             same_group = same_group if every else same_group[np.ix_(real, real)]
         rel = self.displacements(

@@ -51,7 +51,8 @@ def group_pool_weights(batch: AgentBatch) -> torch.Tensor:
     """
     if batch.pair_same_group is None:
         raise ValueError("group pooling needs the batch's same-group flags (make_batch(..., same_group=...))")
-    vel = batch.obs[:, -1] - batch.obs[:, -2]
+    # one observed sample: no heading, the weight is I_ij
+    vel = batch.obs[:, -1] - batch.obs[:, -2] if batch.obs.shape[1] > 1 else torch.zeros_like(batch.obs[:, 0])
     speed = vel.norm(dim=1)
     si, sj = speed[batch.pair_i], speed[batch.pair_j]
     cos = (vel[batch.pair_i] * vel[batch.pair_j]).sum(1) / (si * sj).clamp_min(1e-12)

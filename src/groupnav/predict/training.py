@@ -64,8 +64,7 @@ class TrainConfig:
     device: str = "auto"  # auto: CUDA when present
     threads: int = 0  # torch CPU threads (0: torch's default)
     max_minutes: float = 0.0  # wall-clock budget (0: none); the run stops cleanly and can resume
-    # goal-conditioned models: "final" (true final position), "cv" (extrapolated) or
-    # "destination" (the end of the pedestrian's whole track, as a robot's goal)
+    # goal-conditioned models: "final" (true final position), "cv" (extrapolated),
     # "destination" (the end of the pedestrian's whole track, as a robot's goal) or
     # "random-step" (the true position at a step drawn from goal_step_min … goal_step_max
     # per agent and batch: the original Navi-GAN recipe)
@@ -93,7 +92,7 @@ class TrainConfig:
         for name in ("batch_size", "epochs", "best_k", "eval_every", "d_steps", "val_samples"):
             if getattr(self, name) < 1:
                 raise GroupnavError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if not 1 <= self.goal_step_min <= self.goal_step_max <= self.pred_len:
+        if self.train_goal == "random-step" and not 1 <= self.goal_step_min <= self.goal_step_max <= self.pred_len:
             raise GroupnavError(f"goal steps must satisfy 1 <= goal_step_min <= goal_step_max <= pred_len "
                                 f"({self.pred_len}), got {self.goal_step_min} … {self.goal_step_max}")
         if (self.train_horizon_min, self.train_horizon_max) != (0, 0) and not (
