@@ -1,4 +1,4 @@
-"""Predictor benchmark: training iterations per second at batch 64 (sgan, sgan-p) and
+"""Predictor benchmark: training iterations per second at batch 64 (every neural model) and
 one-scene inference latency, reference torch path against the fast path, for 1 + {5,
 10, 30} agents on one thread, K = 1 and K = 20.
 
@@ -101,7 +101,8 @@ def _inference(model: str, n: int, k: int, crowded: bool = False) -> dict:
 def _train_iterations_per_s(model: str, iterations: int = 5) -> float:
     rng = np.random.default_rng(0)
     traj = np.cumsum(rng.normal(0, 0.3, size=(64, 12, 16, 2)), axis=2)
-    batch = make_batch(traj, np.ones((64, 12), bool), 8)
+    same = rng.random((64, 12, 12)) < 0.2
+    batch = make_batch(traj, np.ones((64, 12), bool), 8, goals=traj[:, :, -1], same_group=same | same.transpose(0, 2, 1))
     g, d = build_networks(model_config(model))
     config = TrainConfig(model=model)
     opt_g, opt_d = torch.optim.Adam(g.parameters(), config.lr_g), torch.optim.Adam(d.parameters(), config.lr_d)
@@ -116,7 +117,7 @@ def _train_iterations_per_s(model: str, iterations: int = 5) -> float:
 def run() -> dict:
     threads = torch.get_num_threads()
     results: dict = {"training_iterations_per_s_batch64": {}, "inference_median_ms_1_thread": {}}
-    for model in ("sgan", "sgan-p"):
+    for model in MODELS:
         results["training_iterations_per_s_batch64"][model] = _train_iterations_per_s(model)
     inference = results["inference_median_ms_1_thread"]
     torch.set_num_threads(1)
