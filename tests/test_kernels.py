@@ -50,7 +50,7 @@ def test_pair_features_equal_the_numpy_features():
     dx, dy = pos_t[:, :, cols] - pos_t[:, :, rows]
     expected = time_major_features(dx, dy, *vel_t[:, :, rows], *vel_t[:, :, cols], np.ones(dx.shape, bool), config)
     got = np.empty((len(rows), N_FEATURES))
-    kernels.pair_features(positions, rows, cols, config.dt, config.heading_speed, got)
+    kernels.pair_features(positions, vel, rows, cols, config.dt, config.heading_speed, got)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
 

@@ -120,10 +120,11 @@ if AVAILABLE:
                 else:
                     gates = np.dot(w_h[k], h[k * d : (k + 1) * d])
                 for row in range(g4):
-                    wx0, wx1, bias = w_x[k * g4 + row, 0], w_x[k * g4 + row, 1], b[k * g4 + row, 0]
+                    wx0, wx1 = w_x[k * g4 + row, 0], w_x[k * g4 + row, 1]
+                    bias = b[k * g4 + row, 0] if t > 1 else f32(0.0)  # step 1's is in k1
                     line = gates[row]
                     for q in range(r):
-                        line[q] += wx0 * rel[t, 0, q] + wx1 * rel[t, 1, q] + (bias if t > 1 else f32(0.0))
+                        line[q] += wx0 * rel[t, 0, q] + wx1 * rel[t, 1, q] + bias
                 lstm_cell(gates, 0, c, k * d, h, k * d, d, False)
 
     @_jit
@@ -196,26 +197,13 @@ if AVAILABLE:
                             best[k] = x
 
     @numba.njit(cache=_CACHE, nogil=True)
-    def pair_features(positions, rows, cols, dt, s0, out):
+    def pair_features(positions, vel, rows, cols, dt, s0, out):
         """``features.time_major_features`` of pairs (rows[q], cols[q]) of agents observed at
-        every sample, positions (P, T, 2) float64, velocities by ``agent_velocities``; into
+        every sample: positions and velocities (``agent_velocities``) (P, T, 2) float64; into
         out (Q, 12). Same formulas, same order of operations per sample (float64, no fastmath)."""
-        p, n_t, _ = positions.shape
-        if out.shape[0] != len(rows) or len(cols) != len(rows) or out.shape[1] != 12:
+        n_t = positions.shape[1]
+        if out.shape[0] != len(rows) or len(cols) != len(rows) or out.shape[1] != 12 or vel.shape != positions.shape:
             raise ValueError("pair_features: array shapes do not fit")
-        vel = np.empty((p, n_t, 2))
-        for a in range(p):
-            for d in range(2):
-                for t in range(n_t):
-                    if n_t == 1:
-                        vel[a, t, d] = 0.0
-                    elif t == 0:
-                        vel[a, t, d] = (positions[a, 1, d] - positions[a, 0, d]) / dt
-                    elif t == n_t - 1:
-                        vel[a, t, d] = (positions[a, t, d] - positions[a, t - 1, d]) / dt
-                    else:
-                        vel[a, t, d] = ((positions[a, t, d] - positions[a, t - 1, d]) / dt
-                                        + (positions[a, t + 1, d] - positions[a, t, d]) / dt) / 2.0
         s0sq = s0 * s0
         w = 1.0 / n_t
         dist = np.empty(n_t)

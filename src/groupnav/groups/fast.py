@@ -7,9 +7,9 @@ over pairs × support vectors (1.0 ms for 465 pairs). For a scene whose real age
 are observed at every sample this module computes the same thing with
 
 - the features of the pairs inside the classifier's gate only, by the batched path's
-  own ``time_major_features``;
-- ``PairClassifier.decision_function`` with torch's vectorised exp (2.5 times numpy's)
-  when torch runs on one thread (``groupnav.threads``);
+  own ``time_major_features``, or in one compiled loop (``groupnav.kernels``, with numba);
+- the RBF SVM compiled likewise, else ``PairClassifier.decision_function`` with torch's
+  vectorised exp (2.5 times numpy's) when torch runs on one thread (``groupnav.threads``);
 - groups as the transitive closure of the p ≥ threshold graph by boolean matrix
   squaring (log2 N products of N × N matrices), which is "same connected component".
 
@@ -55,12 +55,11 @@ def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = 
     if not len(rows):
         return proba
     compiled = kernels.AVAILABLE and model.kernel == "rbf"
+    vel = agent_velocities(positions, np.ones((p, n_t), bool), config.dt)
     if compiled:
         feats = np.empty((len(rows), N_FEATURES))
-        kernels.pair_features(positions, rows, cols, config.dt,
-                              config.heading_speed, feats)
+        kernels.pair_features(positions, vel, rows, cols, config.dt, config.heading_speed, feats)
     else:
-        vel = agent_velocities(positions, np.ones((p, n_t), bool), config.dt)
         pos_t, vel_t = positions.transpose(2, 1, 0), vel.transpose(2, 1, 0)  # (2, T, P): time-major
         dx, dy = pos_t[:, :, cols] - pos_t[:, :, rows]
         feats = time_major_features(dx, dy, *vel_t[:, :, rows], *vel_t[:, :, cols], np.ones(dx.shape, bool), config)

@@ -50,6 +50,12 @@ class FeatureConfig:
 def agent_velocities(positions: np.ndarray, valid: np.ndarray, dt: float) -> np.ndarray:
     """(..., T, 2) finite-difference velocities: central where both neighbours are valid,
     one-sided at the ends of the valid stretch, zero for an isolated sample."""
+    if positions.shape[-2] > 1 and valid.all():  # every sample valid (a robot's scene): the same, directly
+        step = (positions[..., 1:, :] - positions[..., :-1, :]) / dt
+        vel = np.empty(np.broadcast_shapes(positions.shape, valid.shape + (2,)))
+        vel[..., 0, :], vel[..., -1, :] = step[..., 0, :], step[..., -1, :]
+        vel[..., 1:-1, :] = (step[..., :-1, :] + step[..., 1:, :]) / 2.0
+        return vel
     pos = np.where(valid[..., None], positions, 0.0)
     step = (pos[..., 1:, :] - pos[..., :-1, :]) / dt
     ok = valid[..., 1:] & valid[..., :-1]

@@ -128,9 +128,10 @@ class _Encoder:
         self.w_x, self.b = _f32(np.vstack([_doubled(m.w_x.T) for m in lstms]),
                                 np.vstack([_doubled(m.b[:, None]) for m in lstms]))
         self.w_h = _f32(np.stack([_doubled(m.w_h.T) for m in lstms]))[0]  # (n, 4h, h)
-        first = [_cell(b.copy(), None) for b in np.split(self.b, len(lstms))]
+        biases = np.split(self.b, len(lstms))
+        first = [_cell(b.copy(), None) for b in biases]
         self.h1, self.c1 = np.vstack([h for h, _ in first]), np.vstack([c for _, c in first])
-        self.k1 = np.vstack([w @ h + b for w, (h, _), b in zip(self.w_h, first, np.split(self.b, len(lstms)))])
+        self.k1 = np.vstack([w @ h + b for w, (h, _), b in zip(self.w_h, first, biases)])
 
     def __call__(self, rel_t: np.ndarray) -> np.ndarray:
         """Last hidden states (P, n·h), encoder k in columns k·h:(k+1)·h, from feature-major
@@ -416,25 +417,16 @@ class FastGenerator:
         positions, noise drawn from ``generator`` as the torch path draws it."""
         c = self.config
         real = np.asarray(mask[0], bool)
-        every = bool(real.all())  # the usual case: no padding to index away
-        scene = obs[0] if every else obs[0][real]
+        scene = obs[0][real]
         out = np.zeros((num_samples, 1, len(real), c.pred_len, 2))
         if not len(scene):
             return out
         noise = scene_noise(num_samples, len(scene), c.noise_dim, c.noise_type, generator)
-        if self.uses_groups:
-            if same_group is None:
-                raise ValueError("group pooling needs the same-group flags")
-            same_group = np.asarray(same_group[0], bool)
-            same_group = same_group if every else same_group[np.ix_(real, real)]
+        group_flags = self.uses_groups and same_group is not None  # missing ones: _navigan says so
         rel = self.displacements(
             scene, noise,
-            goals=(goals[0] if every else goals[0][real]) if self.uses_goals else None,
-            same_group=same_group if self.uses_groups else None,
+            goals=goals[0][real] if self.uses_goals else None,
+            same_group=np.asarray(same_group[0], bool)[np.ix_(real, real)] if group_flags else None,
         )
-        positions = scene[:, -1, None, :] + np.cumsum(rel, axis=2)
-        if every:
-            out[:, 0] = positions
-        else:
-            out[:, 0, real] = positions
+        out[:, 0, real] = scene[:, -1, None, :] + np.cumsum(rel, axis=2)
         return out
