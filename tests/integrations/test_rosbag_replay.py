@@ -90,7 +90,7 @@ def test_replay_finds_the_walkers(tmp_path, capsys, kind):
     assert (miss < 0.4).all(), miss  # every walker within 10 m has a track on it
 
     plans = [json.loads(line) for line in (out / "plans.jsonl").read_text().splitlines()]
-    assert len(plans) == summary["plans"] and plans[-1]["source"] == "predictor"
+    assert len(plans) == summary["plans"] and plans[-1]["source"] in ("predictor", "following")
     assert len(plans[-1]["predicted_path"]) == 8 and len(plans[-1]["waypoint"]) == 2
     grouped = {int(r["track_id"]) for r in rows if float(r["stamp"]) == last and r["group"] != "-1"}
     assert grouped == {i for g in plans[-1]["groups"] for i in g}

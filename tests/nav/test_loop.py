@@ -137,3 +137,31 @@ def test_unknown_or_missing_backend_is_a_clear_error():
     if importlib.util.find_spec("ray") is None:
         with pytest.raises(GroupnavError, match="pip install ray"):
             run_experiment(short(seconds=1.0), "direct", 2, workers=2, backend="ray", progress=False)
+
+
+def test_virtual_obstacles_join_the_scan_except_where_the_robot_stands():
+    import numpy as np
+
+    from groupnav.nav.loop import obstacle_points
+    from groupnav.perception.types import Scan
+    from groupnav.planning.local import LocalPlanner
+    from groupnav.planning.social import Waypoint
+
+    pose = np.array([1.0, 2.0, np.pi / 2])  # facing +y: a map point 2 m up is 2 m ahead
+    scan = Scan(0.0, np.array([0.0]), np.array([3.0]), pose, 10.0)
+    plan = Waypoint(np.zeros(2), "predictor", obstacles=np.array([[1.0, 4.0], [1.2, 2.1]]))
+    points = obstacle_points(scan, plan, pose, LocalPlanner())
+    np.testing.assert_allclose(points, [[3.0, 0.0], [2.0, 0.0]], atol=1e-9)  # the point at the robot dropped
+    np.testing.assert_allclose(obstacle_points(scan, None, pose, LocalPlanner()), [[3.0, 0.0]], atol=1e-9)
+
+
+def test_virtual_obstacles_reach_the_local_planner_when_switched_on():
+    from groupnav.planning.social import SocialPlannerConfig
+
+    seen = []
+    config = NavConfig(planner="group-navigan", counterfactual=False,
+                       social=SocialPlannerConfig(predicted_obstacles=True, group_space_obstacles=True))
+    run_episode(short("counterflow", seconds=8.0), 0, config, on_step=lambda r: seen.append(r.social_plan))
+    planned = [p for p in seen if p is not None and p.source != "goal"]
+    assert planned and all(p.obstacles is not None for p in planned)
+    assert any(len(p.obstacles) for p in planned)

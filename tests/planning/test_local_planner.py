@@ -94,3 +94,11 @@ def test_avoids_a_person_crossing():
     gaps = [np.min(np.linalg.norm(person(t) - p[:2], axis=1)) for t, p in zip(times, poses)]
     assert np.hypot(*(poses[-1, :2] - [7, 0])) < 0.2
     assert min(gaps) > 0.3
+
+
+def test_speed_limit_caps_the_follower():
+    planner = LocalPlanner()
+    plan = planner.plan(np.zeros((0, 2)), np.array([5.0, 0.0]))
+    speeds = [planner.follow(plan, np.array([5.0, 0.0]), 0.1, speed_limit=0.4).v for _ in range(20)]
+    assert max(speeds) == 0.4
+    assert planner.follow(plan, np.array([5.0, 0.0]), 0.1).v > 0.4  # no limit: it ramps on

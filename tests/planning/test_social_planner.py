@@ -55,3 +55,61 @@ def test_robot_joins_the_group_of_someone_walking_its_way_nearby():
     flags = planner.group_flags(obs, np.array([15.0, 0.0]))
     assert flags[0].tolist() == [False, True, False, False]
     assert (flags == flags.T).all()
+
+
+def _scene(*tracks_):
+    robot = robot_history(speed=0.8)[None]
+    return np.concatenate([robot] + [t.history[None] for t in tracks_])
+
+
+def test_follows_a_group_walking_toward_the_goal():
+    """The paper's behaviour, on its own model: the robot takes the slot behind a group that
+    walks its way, at the group's pace, instead of heading straight for the goal."""
+    from groupnav.predict.registry import build_predictor
+
+    planner = SocialPlanner(build_predictor("group-navigan", "univ"))
+    group = [track(1, (3.5, 1.2), (0.8, 0.0)), track(2, (3.5, 1.9), (0.8, 0.0))]
+    wp = planner.plan(0.0, robot_history(speed=0.8), group, np.array([15.0, 0.0]))
+    assert wp.source == "following" and sorted(wp.followed_ids) == [1, 2]
+    assert wp.position[1] > 0.4  # drawn towards the group's line (y 1.2-1.9), not the goal's (y 0)
+    assert wp.position[0] < 3.5 - 0.5  # and kept behind it
+    assert 0.8 < wp.speed_limit < 1.6  # the group's pace (0.8 m/s) plus the gap to its slot closing
+    assert wp.same_group[0, 1:].all() and wp.same_group[1:, 0].all()  # the robot joined the group
+    nobody = planner.plan(0.0, robot_history(speed=0.8), [track(3, (3.5, 1.2), (-0.8, 0.0))], np.array([15.0, 0.0]))
+    assert nobody.source == "predictor" and nobody.speed_limit is None and nobody.followed_ids is None
+
+
+def test_only_a_group_ahead_walking_the_robots_way_is_followed():
+    planner = SocialPlanner(ConstantVelocityPredictor())
+    goal = np.array([15.0, 0.0])
+    pair = lambda y, vx: [track(1, (4.0, y), (vx, 0.0)), track(2, (4.0, y + 0.7), (vx, 0.0))]  # noqa: E731
+    together = np.ones((3, 3), bool)
+    members, predictor_goal, slot = planner.followed_group(_scene(*pair(0.5, 1.0)), together, goal)
+    assert members.tolist() == [1, 2]
+    np.testing.assert_allclose(slot, [4.0 - 3.0, 0.85], atol=1e-9)  # follow_distance behind the centre
+    np.testing.assert_allclose(predictor_goal, slot + [3.2, 0.0], atol=1e-9)  # where the slot is in 3.2 s
+    assert planner.followed_group(_scene(*pair(0.5, -1.0)), together, goal) is None  # walking against
+    assert planner.followed_group(_scene(*pair(4.0, 1.0)), together, goal) is None  # too far aside
+    assert planner.followed_group(_scene(*pair(0.5, 0.1)), together, goal) is None  # standing about
+    alone = np.eye(3, dtype=bool)
+    assert planner.followed_group(_scene(*pair(0.5, 1.0)), alone, goal) is None  # two walkers, no group
+
+
+def test_virtual_obstacles_where_people_will_be_and_between_group_members():
+    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(predicted_obstacles=True,
+                                                                             group_space_obstacles=True))
+    steps = 0.4 * np.arange(1, 9)[:, None]
+    now = np.array([[0.0, 0.0], [2.0, -1.0], [10.0, 0.0], [0.9, -0.3], [0.9, 0.3]])
+    velocity = np.array([[0.0, 0.0], [-1.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])
+    paths = now[:, None] + steps[None] * velocity[:, None]
+    flags = np.eye(5, dtype=bool)
+    flags[3, 4] = flags[4, 3] = True
+    points = planner.virtual_obstacles(now, paths, flags)
+    oncoming = points[np.abs(points[:, 1] + 1.0) < 1e-9]
+    # the walker passing the robot: from where it could meet the robot (|p| <= t + 1 m from
+    # t = 2/3 s, x <= 4/3) to the end of the 1.2 s horizon (x = 0.8); the one 10 m away: nothing
+    assert oncoming[:, 0].max() <= 4 / 3 + 1e-9 and oncoming[:, 0].max() > 4 / 3 - 0.1
+    assert oncoming[:, 0].min() >= 0.8 - 1e-9 and not (points[:, 0] > 5).any()
+    between = points[(np.abs(points[:, 1]) < 0.29) & (points[:, 0] > 0.85) & (points[:, 0] < 0.95)]
+    assert len(between) > 0  # the space between the two members now
+    assert SocialPlanner(ConstantVelocityPredictor()).virtual_obstacles(now, paths, flags) is None  # off by default

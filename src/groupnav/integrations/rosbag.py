@@ -196,7 +196,8 @@ def _replay(scans: Iterable[Scan], prior_map: PriorMap, goal: np.ndarray, predic
         "tracks": len(ids),
         "mean_tracks_per_scan": float(np.mean(counts)),
         "plans": len(result.plans),
-        "predictor_plans": sum(p["source"] == "predictor" for p in result.plans),
+        "predictor_plans": sum(p["source"] != "goal" for p in result.plans),  # "predictor" or "following"
+        "following_plans": sum(p["source"] == "following" for p in result.plans),
         "max_groups": max(len(p["groups"]) for p in result.plans),
         "perception_ms_per_scan": 1e3 * cost["perception"] / n_scans,
         "social_ms_per_plan": 1e3 * cost["social"] / len(result.plans),

@@ -37,11 +37,13 @@ class PlannerSpec:
     predictor: str | None = None
     oracle: bool = False  # ground-truth tracks and groups instead of perception (an ablation)
     controller: str | None = None
+    paper_robot: bool = False  # the social planner as on the paper's robot: none of our additions
 
 
 PLANNERS: dict[str, PlannerSpec] = {
     "direct": PlannerSpec(),  # the paper's "without social model"
-    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system
+    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system, with group following and predicted obstacles
+    "group-navigan-paper": PlannerSpec("group-navigan", paper_robot=True),  # the paper's system as published
     "oracle-group-navigan": PlannerSpec("group-navigan", oracle=True),  # perfect perception and groups
     "navigan": PlannerSpec("navigan"),  # ablation: pooling without groups
     "sgan": PlannerSpec("sgan"),  # ablation: a predictor that does not know the goal
@@ -101,6 +103,18 @@ def _to_robot(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 def _to_map(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return np.asarray(points, float) @ np.array([[c, s], [-s, c]]) + pose[:2]
+
+
+def obstacle_points(scan: Scan, social_plan: Waypoint | None, pose: np.ndarray, local: LocalPlanner) -> np.ndarray:
+    """The scan's points and the social planner's virtual obstacles, robot frame. Virtual
+    points within the clearance of the robot are left out: every path starts there, so they
+    would only stop the robot (a real return that close does, as it should)."""
+    points = scan.points_sensor()
+    if social_plan is None or social_plan.obstacles is None or not len(social_plan.obstacles):
+        return points
+    virtual = _to_robot(social_plan.obstacles, pose)
+    reach = local.config.library.clearance * max(local.config.scales)
+    return np.concatenate([points, virtual[np.hypot(virtual[:, 0], virtual[:, 1]) > reach]])
 
 
 def oracle_tracks(records: list[GroundTruth], dt: float) -> list[Track]:
@@ -182,7 +196,11 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
     social = None
     if spec.predictor is not None:
         predictor = build_predictor(spec.predictor, config.predictor_split, config.predictor_checkpoint)
-        social = SocialPlanner(predictor, config.social, seed=seed)
+        social_config = config.social
+        if spec.paper_robot:
+            social_config = replace(social_config, follow_groups=False, predicted_obstacles=False,
+                                    group_space_obstacles=False)
+        social = SocialPlanner(predictor, social_config, seed=seed)
     history = RobotHistory()
     waypoint, social_plan = goal, None
     next_plan = 0.0
@@ -210,8 +228,9 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
         if controller is not None:
             command = controller.command(world.t, pose, (world.robot.v, world.robot.omega), goal, tracks, scan)
         else:
-            plan = local.plan(scan.points_sensor(), _to_robot(waypoint, pose))
-            command = local.follow(plan, _to_robot(goal, pose), world.dt)
+            plan = local.plan(obstacle_points(scan, social_plan, pose, local), _to_robot(waypoint, pose))
+            command = local.follow(plan, _to_robot(goal, pose), world.dt,
+                                   None if social_plan is None else social_plan.speed_limit)
             local_path = None if plan.path is None else _to_map(plan.path, pose)
         t3 = time.perf_counter()
         cost["perception"] += t1 - t0

@@ -4,7 +4,10 @@ At 2.5 Hz it builds the predictor input from the tracks (8 samples 0.4 s apart;
 the robot as agent 0, its goal the navigation goal), predicts, and turns the
 robot's predicted path into a waypoint a few metres ahead for the local
 planner. With nobody tracked within ``interaction_radius`` the waypoint is the
-goal itself.
+goal itself. Our additions: behind a group that walks the robot's way the robot
+takes a slot and its pace (``follow_groups``, on by default), and optionally the
+local planner also gets points where the predictor says people will be and
+between group members (``predicted_obstacles``, ``group_space_obstacles``).
 """
 
 from __future__ import annotations
@@ -12,7 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse.csgraph import connected_components
 
+from groupnav.data.windows import ragged_arange
 from groupnav.errors import GroupnavError
 from groupnav.perception.types import Track
 from groupnav.predict.base import Predictor, constant_velocity_goal
@@ -24,7 +29,9 @@ STEP = 0.4  # s between samples
 
 @dataclass(frozen=True)
 class SocialPlannerConfig:
-    """Defaults after the paper's robot (design.md §5)."""
+    """Defaults after the paper's robot (design.md §5), plus group following, ours and on by
+    default (the ``group-navigan-paper`` planner turns it off), and virtual obstacles,
+    ours and off by default."""
 
     waypoint_distance: float = 2.5  # m along the predicted robot path (2–3 m suits the local planner)
     interaction_radius: float = 20.0  # m; nobody nearer → head for the goal
@@ -41,6 +48,34 @@ class SocialPlannerConfig:
     robot_joins_groups: bool = False
     join_distance: float = 3.0  # m
     join_angle_deg: float = 45.0
+    # Joining the flow (the paper's premise; its model does not do it by itself here,
+    # docs/navigation.md): when a group walks within join_angle_deg of the goal direction,
+    # ahead within follow_range and follow_lateral of the line to the goal, the robot takes
+    # the slot follow_distance behind the group's centre. Its goal for the predictor is
+    # where that slot will be at the end of the horizon, it joins the group in I_ij, the
+    # waypoint lies no further along the predicted path than the slot is now, and the
+    # robot's speed is held to the predicted path's mean speed (so it keeps its place
+    # rather than overtaking).
+    follow_groups: bool = True
+    follow_range: float = 6.0  # m ahead along the goal direction
+    follow_lateral: float = 3.0  # m off the line to the goal
+    follow_distance: float = 3.0  # m behind the group's centre (2 m pushes its members on)
+    follow_min_speed: float = 0.6  # m/s; a slower group is passed, not followed (else the robot crawls)
+    # The scan shows where people are, not where they go, nor the space a group holds.
+    # Optionally the local planner also treats as obstacles each pedestrian's predicted
+    # path over obstacle_horizon and the segments between members of one group (now and
+    # along their predicted paths). Off by default: with the default following they cost
+    # success on paper-6groups (the robot waits more) and did not cut contacts; with
+    # following at 2 m they halved them (docs/results/ablations.md).
+    predicted_obstacles: bool = False
+    group_space_obstacles: bool = False
+    obstacle_horizon: float = 1.2  # s of each predicted path (3 steps of 0.4 s)
+    obstacle_spacing: float = 0.1  # m between the points laid along a segment
+    # A point predicted t seconds ahead is kept only within obstacle_reach_speed · t +
+    # obstacle_reach_margin of the robot: further away, the person has moved on before
+    # the robot could get there.
+    obstacle_reach_speed: float = 1.0  # m/s, the robot's top speed
+    obstacle_reach_margin: float = 1.0  # m
 
 
 @dataclass(frozen=True)
@@ -48,12 +83,24 @@ class Waypoint:
     """Where the local planner should head (map frame) and why."""
 
     position: np.ndarray
-    source: str  # "predictor" or "goal"
+    source: str  # "predictor", "following" (a group, see SocialPlannerConfig.follow_groups) or "goal"
     predicted_path: np.ndarray | None = None  # (pred_len, 2) the robot's predicted path, map frame
     # the scene the predictor saw (agent 0 the robot), for recording and display
     track_ids: np.ndarray | None = None  # (N - 1,) ids of the tracks in rows 1 …
     scene_paths: np.ndarray | None = None  # (N, pred_len, 2) mean predicted path of every agent
     same_group: np.ndarray | None = None  # (N, N) the I_ij used (group-pooling predictors)
+    obstacles: np.ndarray | None = None  # (M, 2) virtual obstacle points for the local planner, map frame
+    speed_limit: float | None = None  # m/s for the robot (while following a group)
+    followed_ids: np.ndarray | None = None  # track ids of the group followed
+
+
+def points_along(a: np.ndarray, b: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points every ``spacing`` or closer along segments a–b (S, 2), both ends included; with
+    each point's segment index and its fraction of the way from a to b."""
+    n = np.ceil(np.linalg.norm(b - a, axis=1) / spacing).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    w = ragged_arange(n) / np.maximum(n[seg] - 1, 1)
+    return a[seg] + w[:, None] * (b[seg] - a[seg]), seg, w
 
 
 class RobotHistory:
@@ -122,14 +169,96 @@ class SocialPlanner:
         k = c.num_samples if self.predictor.stochastic else 1
         extra = {}
         flags = None
-        if getattr(self.predictor, "uses_groups", False):
+        uses_groups = getattr(self.predictor, "uses_groups", False)
+        if uses_groups or (c.follow_groups and goals is not None):
             flags = self.group_flags(obs, goal, None if track_groups is None else np.asarray(track_groups)[keep])
+        followed = self.followed_group(obs[0], flags, goal) if c.follow_groups and goals is not None else None
+        if followed is not None:
+            members, goals[0, 0], slot = followed
+            flags[0, members] = flags[members, 0] = True
+        if uses_groups:
             extra["same_group"] = flags[None]
         samples = np.asarray(self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng, **extra))
         scene_paths = samples[:, 0].mean(axis=0)  # (N, pred_len, 2) mean over samples
-        path = scene_paths[0]  # the robot's
-        return Waypoint(self._along(np.concatenate([here[None], path]), c.waypoint_distance), "predictor", path,
-                        ids, scene_paths, flags)
+        path = np.concatenate([here[None], scene_paths[0]])  # the robot's, from where it is
+        distance, speed_limit, source = c.waypoint_distance, None, "predictor"
+        if followed is not None:
+            distance = float(np.clip(np.linalg.norm(slot - here), 1.0, c.waypoint_distance))
+            speed_limit = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum() / (self.pred_len * STEP))
+            source = "following"
+        return Waypoint(self._along(path, distance), source, path[1:], ids, scene_paths,
+                        flags if uses_groups else None, self.virtual_obstacles(obs[0, :, -1], scene_paths, flags),
+                        speed_limit,
+                        None if followed is None else ids[followed[0] - 1])
+
+    def followed_group(self, scene: np.ndarray, flags: np.ndarray, goal: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The group to follow (agent rows), the robot's goal for the predictor and the slot
+        behind the group now; None when no group qualifies.
+
+        ``scene`` (N, 8, 2) with the robot in row 0; ``flags`` I_ij among the pedestrians.
+        The nearest qualifying group ahead wins.
+        """
+        c = self.config
+        here = scene[0, -1]
+        to_goal = goal - here
+        goal_dist = float(np.linalg.norm(to_goal))
+        if len(scene) < 3 or goal_dist < 1e-6:
+            return None
+        u = to_goal / goal_dist
+        _, labels = connected_components(flags[1:, 1:], directed=False)
+        sizes = np.bincount(labels)
+        count = sizes[labels].astype(float)[:, None]
+        centre = np.zeros((len(sizes), 2))
+        velocity = np.zeros((len(sizes), 2))
+        np.add.at(centre, labels, scene[1:, -1] / count)
+        np.add.at(velocity, labels, (scene[1:, -1] - scene[1:, -3]) / (2 * STEP) / count)  # over 0.8 s
+        offset = centre - here
+        ahead = offset @ u
+        lateral = np.abs(offset[:, 0] * u[1] - offset[:, 1] * u[0])
+        speed = np.linalg.norm(velocity, axis=1)
+        cos_angle = (velocity @ u) / np.maximum(speed, 1e-9)
+        ok = ((sizes >= 2) & (speed >= c.follow_min_speed) & (cos_angle >= np.cos(np.deg2rad(c.join_angle_deg)))
+              & (ahead > 0) & (ahead <= min(c.follow_range, goal_dist)) & (lateral <= c.follow_lateral))
+        if not ok.any():
+            return None
+        best = np.flatnonzero(ok)[np.argmin(ahead[ok])]
+        heading = velocity[best] / speed[best]
+        slot = centre[best] - heading * c.follow_distance
+        return np.flatnonzero(labels == best) + 1, slot + velocity[best] * self.pred_len * STEP, slot
+
+    def virtual_obstacles(self, now: np.ndarray, scene_paths: np.ndarray,
+                          same_group: np.ndarray | None) -> np.ndarray | None:
+        """Points (M, 2) along the pedestrians' predicted paths and between group members.
+
+        ``now`` (N, 2) and ``scene_paths`` (N, pred_len, 2) have the robot in row 0, which
+        is left out. ``same_group`` (N, N) or None (no group segments: predictors without
+        groups, or the option off).
+        """
+        c = self.config
+        if not c.predicted_obstacles and not c.group_space_obstacles:
+            return None
+        steps = min(scene_paths.shape[1], max(1, round(c.obstacle_horizon / STEP)))
+        track = np.concatenate([now[1:, None], scene_paths[1:, :steps]], axis=1)  # (N-1, 1+steps, 2)
+        stamp = np.broadcast_to(STEP * np.arange(steps + 1), track.shape[:2])  # s after now
+        starts, ends, t_start, t_end = [np.zeros((0, 2))], [np.zeros((0, 2))], [np.zeros(0)], [np.zeros(0)]
+        if c.predicted_obstacles:
+            starts.append(track[:, :-1].reshape(-1, 2))
+            ends.append(track[:, 1:].reshape(-1, 2))
+            t_start.append(stamp[:, :-1].ravel())
+            t_end.append(stamp[:, 1:].ravel())
+        if c.group_space_obstacles and same_group is not None:
+            i, j = np.nonzero(np.triu(same_group[1:, 1:], k=1))
+            starts.append(track[i].reshape(-1, 2))
+            ends.append(track[j].reshape(-1, 2))
+            t_start.append(stamp[i].ravel())
+            t_end.append(stamp[i].ravel())
+        points, seg, w = points_along(np.concatenate(starts), np.concatenate(ends), c.obstacle_spacing)
+        t_start, t_end = np.concatenate(t_start), np.concatenate(t_end)
+        when = t_start[seg] + w * (t_end[seg] - t_start[seg])
+        # A predicted position matters only if the robot could be there by then.
+        reachable = np.linalg.norm(points - now[0], axis=1) <= c.obstacle_reach_speed * when + c.obstacle_reach_margin
+        return points[reachable]
 
     def group_flags(self, obs: np.ndarray, goal: np.ndarray, pedestrian_groups: np.ndarray | None = None) -> np.ndarray:
         """I_ij (N, N) for one scene with the robot as agent 0: the classifier's groups among

@@ -138,8 +138,9 @@ class LocalPlanner:
         path = seg @ np.array([[math.cos(ang), math.sin(ang)], [-math.sin(ang), math.cos(ang)]])
         return LocalPlan(path, scale, crop, math.degrees(ang), int(best_group), int(free.sum()))
 
-    def follow(self, plan: LocalPlan, goal: np.ndarray, dt: float) -> Command:
-        """Heading controller on the plan; speed ramps only while the heading is right."""
+    def follow(self, plan: LocalPlan, goal: np.ndarray, dt: float, speed_limit: float | None = None) -> Command:
+        """Heading controller on the plan; speed ramps only while the heading is right and
+        stays below ``speed_limit`` (m/s) when one is given."""
         c = self.config
         goal_dist = float(np.hypot(*goal))
         if plan.path is None or goal_dist < c.goal_tolerance:
@@ -151,6 +152,8 @@ class LocalPlanner:
         heading_error = math.atan2(target[1], target[0])
         omega = float(np.clip(c.yaw_gain * heading_error, -c.max_yaw_rate, c.max_yaw_rate))
         top = c.max_speed * min(1.0, goal_dist / c.slow_down_distance)
+        if speed_limit is not None:
+            top = min(top, max(speed_limit, 0.0))
         if abs(heading_error) < c.heading_tolerance:
             self.speed = min(top, self.speed + c.accel * dt)
         else:
