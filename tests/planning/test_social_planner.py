@@ -113,14 +113,3 @@ def test_virtual_obstacles_where_people_will_be_and_between_group_members():
     between = points[(np.abs(points[:, 1]) < 0.29) & (points[:, 0] > 0.85) & (points[:, 0] < 0.95)]
     assert len(between) > 0  # the space between the two members now
     assert SocialPlanner(ConstantVelocityPredictor()).virtual_obstacles(now, paths, flags) is None  # off by default
-
-
-def test_a_robot_past_its_slot_waits_facing_the_flow():
-    from groupnav.predict.registry import build_predictor
-
-    planner = SocialPlanner(build_predictor("group-navigan", "univ"))
-    group = [track(1, (1.5, -0.35), (0.8, 0.0)), track(2, (1.5, 0.35), (0.8, 0.0))]  # 1.5 m ahead: slot behind
-    wp = planner.plan(0.0, robot_history(speed=0.8), group, np.array([15.0, 0.0]))
-    assert wp.source == "following"
-    np.testing.assert_allclose(wp.position, [1.0, 0.0], atol=1e-6)  # ahead along the flow, not back to the slot
-    assert wp.speed_limit < 0.8  # slower than the group until the slot has caught up

@@ -182,17 +182,11 @@ class SocialPlanner:
         scene_paths = samples[:, 0].mean(axis=0)  # (N, pred_len, 2) mean over samples
         path = np.concatenate([here[None], scene_paths[0]])  # the robot's, from where it is
         distance, speed_limit, source = c.waypoint_distance, None, "predictor"
-        position = None
         if followed is not None:
             distance = float(np.clip(np.linalg.norm(slot - here), 1.0, c.waypoint_distance))
             speed_limit = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum() / (self.pred_len * STEP))
             source = "following"
-            heading = followed[1] - slot
-            if np.dot(slot - here, heading) < 0:  # already past the slot: wait for it facing the flow,
-                position = here + heading / max(float(np.linalg.norm(heading)), 1e-9)  # never turn back
-        if position is None:
-            position = self._along(path, distance)
-        return Waypoint(position, source, path[1:], ids, scene_paths,
+        return Waypoint(self._along(path, distance), source, path[1:], ids, scene_paths,
                         flags if uses_groups else None, self.virtual_obstacles(obs[0, :, -1], scene_paths, flags),
                         speed_limit,
                         None if followed is None else ids[followed[0] - 1])
