@@ -102,3 +102,4 @@ def test_speed_limit_caps_the_follower():
     speeds = [planner.follow(plan, np.array([5.0, 0.0]), 0.1, speed_limit=0.4).v for _ in range(20)]
     assert max(speeds) == 0.4
     assert planner.follow(plan, np.array([5.0, 0.0]), 0.1).v > 0.4  # no limit: it ramps on
+    assert planner.follow(plan, np.array([5.0, 0.0]), 0.1, speed_limit=float("nan")).v < 0.4  # NaN: slows to stop

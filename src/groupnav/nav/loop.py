@@ -37,12 +37,12 @@ class PlannerSpec:
     predictor: str | None = None
     oracle: bool = False  # ground-truth tracks and groups instead of perception (an ablation)
     controller: str | None = None
-    paper_robot: bool = False  # the social planner as on the paper's robot: none of our additions
+    paper_robot: bool = False  # the social planner as on the paper's robot: our additions forced off
 
 
 PLANNERS: dict[str, PlannerSpec] = {
     "direct": PlannerSpec(),  # the paper's "without social model"
-    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system, with group following and predicted obstacles
+    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system, with group following
     "group-navigan-paper": PlannerSpec("group-navigan", paper_robot=True),  # the paper's system as published
     "oracle-group-navigan": PlannerSpec("group-navigan", oracle=True),  # perfect perception and groups
     "navigan": PlannerSpec("navigan"),  # ablation: pooling without groups
@@ -107,8 +107,9 @@ def _to_map(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 def obstacle_points(scan: Scan, social_plan: Waypoint | None, pose: np.ndarray, local: LocalPlanner) -> np.ndarray:
     """The scan's points and the social planner's virtual obstacles, robot frame. Virtual
-    points within the clearance of the robot are left out: every path starts there, so they
-    would only stop the robot (a real return that close does, as it should)."""
+    points within the clearance at the largest path scale (0.45 m · 1.25) of the robot are
+    left out: every path starts there, so they would only stop the robot (a real return that
+    close does, as it should)."""
     points = scan.points_sensor()
     if social_plan is None or social_plan.obstacles is None or not len(social_plan.obstacles):
         return points

@@ -52,10 +52,12 @@ class SocialPlannerConfig:
     # docs/navigation.md): when a group walks within join_angle_deg of the goal direction,
     # ahead within follow_range and follow_lateral of the line to the goal, the robot takes
     # the slot follow_distance behind the group's centre. Its goal for the predictor is
-    # where that slot will be at the end of the horizon, it joins the group in I_ij, the
-    # waypoint lies no further along the predicted path than the slot is now, and the
-    # robot's speed is held to the predicted path's mean speed (so it keeps its place
-    # rather than overtaking).
+    # where that slot will be at the end of the horizon (the training goals' meaning: where
+    # to be at the last step, however far that is), it joins the group in I_ij (heard by
+    # group-pooling predictors only), the waypoint lies no further along the predicted path
+    # than the slot is now (at least 1 m), and the robot's speed is capped at the predicted
+    # path's mean speed: the group's pace at the slot, faster while it closes the gap.
+    # Needs a goal-conditioned predictor (not sgan or cv).
     follow_groups: bool = True
     follow_range: float = 6.0  # m ahead along the goal direction
     follow_lateral: float = 3.0  # m off the line to the goal
@@ -232,8 +234,8 @@ class SocialPlanner:
         """Points (M, 2) along the pedestrians' predicted paths and between group members.
 
         ``now`` (N, 2) and ``scene_paths`` (N, pred_len, 2) have the robot in row 0, which
-        is left out. ``same_group`` (N, N) or None (no group segments: predictors without
-        groups, or the option off).
+        is left out. ``same_group`` (N, N), or None when no groups were computed (neither a
+        group-pooling predictor nor following): then there are no group segments.
         """
         c = self.config
         if not c.predicted_obstacles and not c.group_space_obstacles:

@@ -153,7 +153,7 @@ class LocalPlanner:
         omega = float(np.clip(c.yaw_gain * heading_error, -c.max_yaw_rate, c.max_yaw_rate))
         top = c.max_speed * min(1.0, goal_dist / c.slow_down_distance)
         if speed_limit is not None:
-            top = min(top, max(speed_limit, 0.0))
+            top = min(top, speed_limit) if speed_limit >= 0.0 else 0.0  # a NaN limit stops it too
         if abs(heading_error) < c.heading_tolerance:
             self.speed = min(top, self.speed + c.accel * dt)
         else:
