@@ -60,6 +60,8 @@ def test_episode_round_trip(tmp_path):
     _, _, state = messages["/state"][k]
     assert state["pose"] == pytest.approx(list(rec.pose)) and state["waypoint"] == pytest.approx(list(rec.waypoint))
     assert [t["id"] for t in state["tracks"]] == [t.id for t in rec.tracks] and rec.tracks
+    assert state["plan_source"] == rec.social_plan.source and state["speed_limit"] == rec.social_plan.speed_limit
+    assert state["followed"] == ([] if rec.social_plan.followed_ids is None else list(rec.social_plan.followed_ids))
     groups = [t["group"] for t in state["tracks"]]
     assert max(groups) >= 0  # the oracle's groups colour the tracks
     _, _, tracks = messages["/tracks"][k]

@@ -19,7 +19,7 @@ share a file; they then play side by side in the same map frame):
 | ``tracks`` | foxglove.SceneUpdate | a sphere and an id label per track, coloured by social group (grey: alone) |
 | ``predictions`` | foxglove.SceneUpdate | every agent's predicted path at each social plan (the robot's in white) |
 | ``plan`` | foxglove.SceneUpdate | waypoint (sphere), goal (cube), local planner path (line) |
-| ``state`` | groupnav.StepState | the numbers: time, poses, goal, waypoint, command, tracks with groups |
+| ``state`` | groupnav.StepState | the numbers: time, poses, goal, waypoint, plan source, speed limit, followed group, command, tracks with groups |
 """
 
 from __future__ import annotations
@@ -73,7 +73,8 @@ SCHEMAS: dict[str, dict] = {
     "foxglove.PoseInFrame": _obj(timestamp=_TIME, frame_id=_STR, pose=_POSE),
     "foxglove.SceneUpdate": _obj(deletions=_arr(_obj(timestamp=_TIME, type=_INT, id=_STR)), entities=_arr(_ENTITY)),
     "groupnav.StepState": _obj(t=_NUM, pose=_arr(_NUM), true_pose=_arr(_NUM), goal=_arr(_NUM), waypoint=_arr(_NUM),
-                               plan_source=_STR, command=_obj(v=_NUM, omega=_NUM), tracks=_arr(_TRACK)),
+                               plan_source=_STR, speed_limit={"type": ["number", "null"]}, followed=_arr(_INT),
+                               command=_obj(v=_NUM, omega=_NUM), tracks=_arr(_TRACK)),
 }
 
 MAP_FRAME = "map"
@@ -232,6 +233,9 @@ class McapRecorder:
             "t": t, "pose": [x, y, yaw], "true_pose": _numbers(record.true_pose),
             "goal": _numbers(record.goal), "waypoint": _numbers(record.waypoint),
             "plan_source": "none" if record.social_plan is None else record.social_plan.source,
+            "speed_limit": None if record.social_plan is None else record.social_plan.speed_limit,
+            "followed": [] if record.social_plan is None or record.social_plan.followed_ids is None
+            else [int(i) for i in record.social_plan.followed_ids],
             "command": {"v": float(record.command.v), "omega": float(record.command.omega)},
             "tracks": [{"id": tr.id, "x": float(tr.position[0]), "y": float(tr.position[1]),
                         "vx": float(tr.velocity[0]), "vy": float(tr.velocity[1]), "group": groups.get(tr.id, -1)}
