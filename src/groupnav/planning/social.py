@@ -172,9 +172,10 @@ class SocialPlanner:
         extra = {}
         flags = None
         uses_groups = getattr(self.predictor, "uses_groups", False)
-        if uses_groups or (c.follow_groups and goals is not None):
+        follows = c.follow_groups and goals is not None  # following steers through the predictor's goal
+        if uses_groups or follows:
             flags = self.group_flags(obs, goal, None if track_groups is None else np.asarray(track_groups)[keep])
-        followed = self.followed_group(obs[0], flags, goal) if c.follow_groups and goals is not None else None
+        followed = self.followed_group(obs[0], flags, goal) if follows else None
         if followed is not None:
             members, goals[0, 0], slot = followed
             flags[0, members] = flags[members, 0] = True
