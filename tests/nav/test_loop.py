@@ -5,7 +5,10 @@ from dataclasses import replace
 
 from groupnav.cli import main
 from groupnav.nav.experiments import SUMMARY_KEYS, run_experiment
-from groupnav.nav.loop import NavConfig, run_episode
+import numpy as np
+
+from groupnav.nav.loop import NavConfig, people_in_robot_frame, planner_local_config, run_episode
+from groupnav.perception.types import Track
 from groupnav.sim.scenario import load_scenario
 
 
@@ -116,6 +119,28 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     assert "expected a int" in capsys.readouterr().err
     assert main([*base, "--planner", "direct", "--checkpoint", "x.pt"]) == 2
     assert "uses no predictor" in capsys.readouterr().err
+    assert main([*base, "--planner", "direct-timed", "--set", "local.people_horizon=1.0"]) == 0
+    capsys.readouterr()
+    assert main([*base, "--planner", "direct", "--set", "local.warp=1"]) == 2
+    assert "local.people_horizon" in capsys.readouterr().err
+
+
+def test_planners_drive_their_own_local_planner_unless_told():
+    assert not any(planner_local_config(p).predict_people for p in ("direct", "group-navigan", "group-navigan-paper"))
+    assert planner_local_config("direct-timed").predict_people
+    scenario = short(seconds=2.0)
+    timed = run_episode(scenario, 1, NavConfig(planner="direct-timed")).trace.robot_xy
+    plain = run_episode(scenario, 1, NavConfig(planner="direct")).trace.robot_xy
+    told = run_episode(scenario, 1, NavConfig(planner="direct-timed", local=planner_local_config("direct"))).trace.robot_xy
+    assert (told == plain).all() and not (timed == plain).all()
+
+
+def test_people_in_robot_frame():
+    track = Track(3, 0.0, np.array([2.0, 1.0]), np.array([1.0, 0.0]), np.eye(2), np.zeros((8, 2)), 8, 3.2, 0)
+    pos, vel = people_in_robot_frame([track], np.array([1.0, 1.0, np.pi / 2]))  # facing +y
+    np.testing.assert_allclose(pos, [[0.0, -1.0]], atol=1e-12)  # on its right
+    np.testing.assert_allclose(vel, [[0.0, -1.0]], atol=1e-12)  # walking to its right
+    assert people_in_robot_frame([], np.zeros(3))[0].shape == (0, 2)
 
 
 def test_parallel_backends_give_the_same_episodes():
@@ -165,3 +190,29 @@ def test_virtual_obstacles_reach_the_local_planner_when_switched_on():
     planned = [p for p in seen if p is not None and p.source != "goal"]
     assert planned and all(p.obstacles is not None for p in planned)
     assert any(len(p.obstacles) for p in planned)
+
+
+def test_compare_pairs_episodes_by_seed_and_names_bad_lines(tmp_path, capsys):
+    def write(name, rows):
+        path = tmp_path / name
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+        return str(path)
+
+    def record(seed, collisions, status="ok"):
+        metrics = {source: 0.0 for source in SUMMARY_KEYS.values()} | {"collisions": collisions, "time_to_goal": None}
+        return {"seed": seed, "status": status, "metrics": metrics}
+
+    a = write("a.jsonl", [record(0, 2), record(1, 4), record(2, 9)])
+    b = write("b.jsonl", [record(0, 1), record(1, 3), record(3, 0), record(2, 0, status="failed")])
+    assert main(["nav", "compare", a, b, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["seeds"] == 2  # seed 2 failed in B, seed 3 is B's only
+    c = out["metrics"]["collisions_per_episode"]
+    assert (c["a"], c["b"], c["diff"], c["ci95"]) == (3.0, 2.0, -1.0, [-1.0, -1.0])
+    assert out["metrics"]["time_to_goal"]["n"] == 0
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text(json.dumps(record(0, 1)) + "\n{not json\n")
+    assert main(["nav", "compare", a, str(bad)]) == 2
+    assert "bad.jsonl, line 2" in capsys.readouterr().err
+    assert main(["nav", "compare", a, write("c.jsonl", [record(7, 1)])]) == 2
+    assert "share no seed" in capsys.readouterr().err

@@ -3,8 +3,9 @@
 import math
 
 import numpy as np
+import pytest
 
-from groupnav.planning.local import LocalPlanner, build_library
+from groupnav.planning.local import LocalPlan, LocalPlanner, LocalPlannerConfig, build_library
 from groupnav.sim.robot import Robot
 
 
@@ -14,9 +15,11 @@ def wall(a, b, spacing=0.05):
     return a + np.linspace(0, 1, n)[:, None] * (b - a)
 
 
-def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=None):
-    """Closed loop: world points → robot frame → plan → follow → unicycle. Returns the poses."""
-    planner = LocalPlanner()
+def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=None, config=LocalPlannerConfig(),
+          people=None):
+    """Closed loop: world points → robot frame → plan → follow → unicycle. Returns the poses.
+    ``people(t)``: (positions, velocities) of walkers, world frame, for ``predict_people``."""
+    planner = LocalPlanner(config)
     robot = Robot(*start)
     poses = [robot.pose.copy()]
     for k in range(int(seconds / dt)):
@@ -27,7 +30,11 @@ def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=N
         local = (pts - [x, y]) @ to_robot
         local = local[np.hypot(local[:, 0], local[:, 1]) < 5.0]
         goal_local = (np.asarray(goal) - [x, y]) @ to_robot
-        plan = planner.plan(local, goal_local)
+        seen = None
+        if people is not None:
+            pos, vel = people(k * dt)
+            seen = ((pos - [x, y]) @ to_robot, vel @ to_robot)
+        plan = planner.plan(local, goal_local, seen)
         robot.step(planner.follow(plan, goal_local, dt), dt)
         poses.append(robot.pose.copy())
         if np.hypot(*(np.asarray(goal) - robot.pose[:2])) < 0.2:
@@ -83,11 +90,15 @@ def test_turns_to_a_goal_behind():
     assert np.hypot(*(poses[-1, :2] - [-3, 0.5])) < 0.2
 
 
+def body(centre, radius=0.25):
+    """Scan-like points on a person's outline."""
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    return np.asarray(centre, float) + radius * np.stack([np.cos(angles), np.sin(angles)], 1)
+
+
 def test_avoids_a_person_crossing():
     def person(t):
-        centre = np.array([3.0, -2.5 + 0.8 * t])
-        angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-        return centre + 0.25 * np.stack([np.cos(angles), np.sin(angles)], 1)
+        return body((3.0, -2.5 + 0.8 * t))
 
     poses = drive(np.zeros((0, 2)), goal=(7.0, 0.0), moving=person, seconds=30)
     times = np.arange(len(poses)) * 0.1
@@ -103,3 +114,61 @@ def test_speed_limit_caps_the_follower():
     assert max(speeds) == 0.4
     assert planner.follow(plan, np.array([5.0, 0.0]), 0.1).v > 0.4  # no limit: it ramps on
     assert planner.follow(plan, np.array([5.0, 0.0]), 0.1, speed_limit=float("nan")).v < 0.4  # NaN: slows to stop
+
+
+TIMED = LocalPlannerConfig(predict_people=True)
+STRAIGHT = (0.0, 3)  # rotation (deg) and first-segment group of the straight path
+
+
+def test_predicted_people_free_the_way_behind_someone_walking_ahead():
+    # 1.6 m ahead and walking on at 1 m/s: the scan blocks the straight path, the prediction
+    # sees that the robot at 1 m/s stays behind
+    ahead, goal = body((1.6, 0.0)), np.array([6.0, 0.0])
+    plain = LocalPlanner().plan(ahead, goal)
+    timed = LocalPlanner(TIMED).plan(ahead, goal, (np.array([[1.6, 0.0]]), np.array([[1.0, 0.0]])))
+    assert (plain.rotation_deg, plain.group) != STRAIGHT and plain.speed_cap is None
+    assert (timed.rotation_deg, timed.group) == STRAIGHT and timed.speed_cap == 1.0
+
+
+def test_predicted_people_keep_the_robot_off_where_a_crossing_walker_will_be():
+    # 1.5 m left of the point 2 m ahead, crossing at 1 m/s: the way is clear now, but he
+    # reaches it when the robot would
+    person, goal = body((2.0, 1.5)), np.array([6.0, 0.0])
+    people = (np.array([[2.0, 1.5]]), np.array([[0.0, -1.0]]))
+    plain = LocalPlanner().plan(person, goal)
+    timed = LocalPlanner(TIMED).plan(person, goal, people)
+    assert (plain.rotation_deg, plain.group) == STRAIGHT
+    assert (timed.rotation_deg, timed.group, timed.speed_cap) != (*STRAIGHT, 1.0)
+    # standing there, he is only an obstacle where he stands: the straight path stays free
+    still = LocalPlanner(TIMED).plan(person, goal, (people[0], np.zeros((1, 2))))
+    assert (still.rotation_deg, still.group, still.speed_cap) == (*STRAIGHT, None)
+
+
+def test_predicted_people_keep_more_room_from_a_walker_crossing_the_robots_way():
+    def people(t):
+        return np.array([[3.0, -3.0 + 1.0 * t]]), np.array([[0.0, 1.0]])
+
+    def scan(t):
+        return body(people(t)[0][0])
+
+    gaps = {}
+    for name, config in (("plain", LocalPlannerConfig()), ("timed", TIMED)):
+        poses = drive(np.zeros((0, 2)), goal=(7.0, 0.0), moving=scan, seconds=30, config=config,
+                      people=people if config.predict_people else None)
+        assert np.hypot(*(poses[-1, :2] - [7, 0])) < 0.2
+        times = np.arange(len(poses)) * 0.1
+        gaps[name] = min(np.hypot(*(people(t)[0][0] - p[:2])) for t, p in zip(times, poses))
+    assert gaps["timed"] > gaps["plain"] + 0.25  # centre distances: 0.93 m against 0.58 m
+
+
+def test_heading_slow_range_keeps_speed_through_small_turns():
+    turn = 0.3  # rad to the path's point 0.5 m ahead
+    path = np.linspace(0, 1, 11)[:, None] * [math.cos(turn), math.sin(turn)]
+    plan = LocalPlan(path, 1.0, 3.5, 0.0, 3, 1)
+    speeds = {}
+    for slow in (0.0, 0.5):
+        planner = LocalPlanner(LocalPlannerConfig(heading_slow_range=slow))
+        planner.speed = 1.0
+        speeds[slow] = [planner.follow(plan, np.array([5.0, 1.2]), 0.1).v for _ in range(10)][-1]
+    assert speeds[0.0] == 0.0  # CMU's follower brakes to a stop beyond 0.1 rad
+    assert speeds[0.5] == pytest.approx(0.6)  # here it slows to 1 − (0.3 − 0.1) / 0.5 of full speed

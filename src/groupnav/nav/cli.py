@@ -10,7 +10,8 @@ from pathlib import Path
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
-from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, run_episode
+from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, planner_local_config, run_episode
+from groupnav.planning.local import LocalPlannerConfig
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
@@ -24,22 +25,25 @@ def _fmt(m: dict) -> str:
 
 
 def _nav_config(args: argparse.Namespace) -> NavConfig:
-    """NavConfig from --checkpoint and --set social.KEY=VALUE (SocialPlannerConfig fields)."""
+    """NavConfig from --checkpoint and --set social.KEY=VALUE / local.KEY=VALUE
+    (SocialPlannerConfig and LocalPlannerConfig fields)."""
     from groupnav.predict.training import coerce_value
 
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
-    known = {f.name: type(f.default) for f in fields(SocialPlannerConfig)}
-    social = {}
+    known = {prefix: {f.name: type(f.default) for f in fields(cls) if f.name != "library"}
+             for prefix, cls in (("social", SocialPlannerConfig), ("local", LocalPlannerConfig))}
+    values: dict[str, dict] = {"social": {}, "local": {}}
     for item in args.set:
         key, sep, raw = item.partition("=")
-        name = key.removeprefix("social.")
-        if not sep or not key.startswith("social.") or name not in known:
-            raise GroupnavError(f"--set {item}: expected social.KEY=VALUE with KEY one of "
-                                + ", ".join(f"social.{k}" for k in known))
-        social[name] = coerce_value(key, raw, known[name])
+        prefix, _, name = key.partition(".")
+        if not sep or name not in known.get(prefix, {}):
+            raise GroupnavError(f"--set {item}: expected social.KEY=VALUE or local.KEY=VALUE with KEY one of "
+                                + ", ".join(f"{p}.{k}" for p, names in known.items() for k in names))
+        values[prefix][name] = coerce_value(key, raw, known[prefix][name])
+    local = replace(planner_local_config(args.planner), **values["local"]) if values["local"] else None
     return NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint,
-                     social=SocialPlannerConfig(**social))
+                     social=SocialPlannerConfig(**values["social"]), local=local)
 
 
 def _check_counts(args: argparse.Namespace) -> None:
@@ -69,6 +73,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"per-episode records and summary in {args.out}")
     if args.mcap:
         print(f"episode of seed {args.seed} recorded in {args.mcap} (Foxglove)")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from groupnav.nav.experiments import load_episodes, paired_comparison
+
+    result = paired_comparison(load_episodes(args.a), load_episodes(args.b))
+    result.update(a=args.a, b=args.b)
+    if args.json:
+        print_json(result)
+        return 0
+    print(f"B = {args.b} against A = {args.a}, paired over {result['seeds']} common seeds")
+    rows = []
+    for key, m in result["metrics"].items():
+        if m["n"]:
+            lo, hi = m["ci95"]
+            rows.append([key, f"{m['a']:.3g}", f"{m['b']:.3g}", f"{m['diff']:+.3g} [{lo:+.3g}, {hi:+.3g}]", m["n"]])
+    print(markdown_table(["metric", "A", "B", "B − A [95 % CI]", "episodes"], rows))
     return 0
 
 
@@ -110,9 +132,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "(needs groupnav[foxglove])")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.add_argument("--checkpoint", help="predictor checkpoint instead of the shipped weights")
-    run.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE",
-                     help="override a social planner setting (SocialPlannerConfig), repeatable")
+    run.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|local.KEY=VALUE",
+                     help="override a social planner (SocialPlannerConfig) or local planner (LocalPlannerConfig) setting, repeatable")
     run.set_defaults(func=_cmd_run)
+
+    compare = sub.add_parser("compare", help="paired per-seed differences between two runs' episodes")
+    compare.add_argument("a", help="*_episodes.jsonl of run A (from nav run --out or nav table --out)")
+    compare.add_argument("b", help="*_episodes.jsonl of run B, same seeds")
+    compare.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    compare.set_defaults(func=_cmd_compare)
 
     from groupnav.nav.table import TABLE_SCENARIOS
 

@@ -99,3 +99,40 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
                 f.write(json.dumps(r) + "\n")
         (out / f"{scenario.name}_{planner}_summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def load_episodes(path: str | Path) -> dict[int, dict]:
+    """Per-episode metrics by seed from a ``*_episodes.jsonl`` of ``run_experiment``
+    (failed episodes left out)."""
+    path = Path(path)
+    if not path.is_file():
+        raise GroupnavError(f"{path}: no such file (write one with `groupnav nav run ... --out DIR`)")
+    episodes = {}
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            if record["status"] == "ok":
+                episodes[int(record["seed"])] = record["metrics"]
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise GroupnavError(f"{path}, line {number}: expected an episode record with seed, status and "
+                                f"metrics ({type(exc).__name__}: {exc})") from None
+    return episodes
+
+
+def paired_comparison(a: dict[int, dict], b: dict[int, dict]) -> dict:
+    """B against A on the seeds both ran: per metric the two means and the mean per-seed
+    difference B − A with its 95 % CI. Seeded episodes share their crowd, so the paired
+    difference is far tighter than the difference of two independent means."""
+    seeds = sorted(set(a) & set(b))
+    if not seeds:
+        raise GroupnavError("the two runs share no seed: compare runs of the same seeds")
+    out = {"seeds": len(seeds), "metrics": {}}
+    for key, source in SUMMARY_KEYS.items():
+        pairs = [(float(a[s][source]), float(b[s][source])) for s in seeds
+                 if a[s].get(source) is not None and b[s].get(source) is not None]
+        diff = mean_ci95([y - x for x, y in pairs])
+        out["metrics"][key] = {"a": mean_ci95([x for x, _ in pairs])["mean"], "b": mean_ci95([y for _, y in pairs])["mean"],
+                               "diff": diff["mean"], "ci95": diff["ci95"], "n": len(pairs)}
+    return out

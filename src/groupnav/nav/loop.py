@@ -21,7 +21,7 @@ from groupnav.eval.navigation import EpisodeTrace, episode_metrics
 from groupnav.perception.pipeline import Perception
 from groupnav.perception.types import Scan, Track
 from groupnav.planning.classical import CONTROLLERS
-from groupnav.planning.local import LocalPlanner
+from groupnav.planning.local import LocalPlanner, LocalPlannerConfig
 from groupnav.planning.social import HISTORY, STEP, RobotHistory, SocialPlanner, SocialPlannerConfig, Waypoint
 from groupnav.predict.registry import build_predictor
 from groupnav.sim.robot import Command
@@ -38,11 +38,19 @@ class PlannerSpec:
     oracle: bool = False  # ground-truth tracks and groups instead of perception (an ablation)
     controller: str | None = None
     paper_robot: bool = False  # the social planner as on the paper's robot: our additions forced off
+    time_aware: bool = False  # ours: the local planner of TIME_AWARE_LOCAL instead of CMU's
+
+
+# Ours: the local planner also sees where tracked people walk (LocalPlannerConfig.predict_people),
+# stops when every way crosses someone's, and keeps some speed through small turns where CMU's
+# follower brakes (docs/navigation.md).
+TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback_speed=0.0)
 
 
 PLANNERS: dict[str, PlannerSpec] = {
     "direct": PlannerSpec(),  # the paper's "without social model"
-    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system, with group following
+    "direct-timed": PlannerSpec(time_aware=True),  # ablation: our local planner without the social model
+    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system with group following
     "group-navigan-paper": PlannerSpec("group-navigan", paper_robot=True),  # the paper's system as published
     "oracle-group-navigan": PlannerSpec("group-navigan", oracle=True),  # perfect perception and groups
     "navigan": PlannerSpec("navigan"),  # ablation: pooling without groups
@@ -61,12 +69,18 @@ def parse_planners(text: str) -> list[str]:
     return names
 
 
+def planner_local_config(planner: str) -> LocalPlannerConfig:
+    """The local planner a planner drives with unless NavConfig.local says otherwise."""
+    return TIME_AWARE_LOCAL if PLANNERS[planner].time_aware else LocalPlannerConfig()
+
+
 @dataclass(frozen=True)
 class NavConfig:
     planner: str = "direct"
     predictor_split: str = "univ"  # whose shipped weights the robot uses (UNIV: most groups)
     predictor_checkpoint: str | None = None  # a trained checkpoint instead of the shipped weights
     social: SocialPlannerConfig = SocialPlannerConfig()
+    local: LocalPlannerConfig | None = None  # None: the planner's own (planner_local_config)
     counterfactual: bool = True  # also simulate the episode without the robot (disturbance)
     stop_at_goal: bool = True
 
@@ -103,6 +117,14 @@ def _to_robot(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 def _to_map(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return np.asarray(points, float) @ np.array([[c, s], [-s, c]]) + pose[:2]
+
+
+def people_in_robot_frame(tracks: list[Track], pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tracks' positions and velocities (K, 2) each, robot frame."""
+    if not tracks:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    velocities = np.array([t.velocity for t in tracks], float)
+    return _to_robot(np.array([t.position for t in tracks], float), pose), _to_robot(velocities + pose[:2], pose)
 
 
 def obstacle_points(scan: Scan, social_plan: Waypoint | None, pose: np.ndarray, local: LocalPlanner) -> np.ndarray:
@@ -190,7 +212,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
     goal = world.robot_goal.copy()
     spec = PLANNERS[config.planner]
     perception = Perception(world.prior_map())
-    local = LocalPlanner()
+    local = LocalPlanner(config.local or planner_local_config(config.planner))
     controller = None
     if spec.controller is not None:
         controller = CONTROLLERS[spec.controller](world.prior_map(), world.robot.limits, world.dt)
@@ -229,7 +251,8 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
         if controller is not None:
             command = controller.command(world.t, pose, (world.robot.v, world.robot.omega), goal, tracks, scan)
         else:
-            plan = local.plan(obstacle_points(scan, social_plan, pose, local), _to_robot(waypoint, pose))
+            plan = local.plan(obstacle_points(scan, social_plan, pose, local), _to_robot(waypoint, pose),
+                              people_in_robot_frame(tracks, pose) if local.config.predict_people else None)
             command = local.follow(plan, _to_robot(goal, pose), world.dt,
                                    None if social_plan is None else social_plan.speed_limit)
             local_path = None if plan.path is None else _to_map(plan.path, pose)

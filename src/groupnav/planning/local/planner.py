@@ -15,7 +15,7 @@ is the path to follow. When nothing is free the path scale shrinks
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,8 +45,28 @@ class LocalPlannerConfig:
     max_speed: float = 1.0
     accel: float = 2.5  # m/s², speed ramp while the heading is right
     heading_tolerance: float = 0.1  # rad, speed ramps up only below this heading error
+    heading_slow_range: float = 0.0  # rad; beyond the tolerance the target speed falls to 0 over this (0: CMU's, brake at once)
     slow_down_distance: float = 0.85  # m, speed falls linearly within this distance of the goal
     goal_tolerance: float = 0.2  # m, stop here
+    # Time-aware blocking (ours; off: CMU's planner sees where obstacles are, not where they
+    # go). Tracked people walking at least people_min_speed are taken out of the scan and
+    # put back where constant velocity says they will be every people_step up to
+    # people_horizon, each a disc of people_radius. A predicted disc blocks a path only
+    # where the robot will be about then: the path's first contact within people_arc_before
+    # behind to people_arc_after ahead of the arc length the robot covers by then at the
+    # speed cap. The caps in people_speeds are tried in order (with every path scale), the
+    # first with a free path wins and caps the robot's speed; with none, the plain scan
+    # decides at the lowest cap.
+    predict_people: bool = False
+    people_min_speed: float = 0.3  # m/s; slower people stay in the scan as they are
+    people_horizon: float = 2.0  # s
+    people_step: float = 0.25  # s
+    people_radius: float = 0.3  # m
+    people_arc_before: float = 0.9  # m, about a path's length within clearance of a disc it crosses
+    people_arc_after: float = 0.5  # m
+    people_speeds: tuple[float, ...] = (1.0, 0.6, 0.3)  # m/s
+    people_fallback_horizons: tuple[float, ...] = ()  # s
+    people_fallback_speed: float = 0.3  # m/s
 
 
 @dataclass(frozen=True)
@@ -59,6 +79,7 @@ class LocalPlan:
     rotation_deg: float
     group: int
     free_paths: int
+    speed_cap: float | None = None  # m/s, set by time-aware blocking
 
 
 def _thin(points: np.ndarray, voxel: float) -> np.ndarray:
@@ -82,8 +103,10 @@ class LocalPlanner:
         self.group_onehot = np.eye(self.library.group.max() + 1)[self.library.group]  # (343, 7)
         self.speed = 0.0
 
-    def plan(self, obstacles: np.ndarray, goal: np.ndarray) -> LocalPlan:
-        """``obstacles`` (M, 2) and ``goal`` (2,) in the robot frame (x forward)."""
+    def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None
+             ) -> LocalPlan:
+        """``obstacles`` (M, 2) and ``goal`` (2,) in the robot frame (x forward); ``people``
+        (positions (K, 2), velocities (K, 2)), robot frame, for ``predict_people``."""
         c = self.config
         goal = np.asarray(goal, float)
         goal_dir = math.atan2(goal[1], goal[0])
@@ -93,6 +116,51 @@ class LocalPlanner:
         obstacles = _thin(obstacles[np.hypot(obstacles[:, 0], obstacles[:, 1]) <= reach], c.voxel_size)
         diff = np.angle(np.exp(1j * (self.rotations - goal_dir)))
         candidates = np.flatnonzero(np.abs(diff) <= np.deg2rad(c.max_rotation_from_goal_deg) + 1e-9)
+        crop = min(c.range, max(goal_dist, c.min_range))
+        if c.predict_people and people is not None:
+            walking = np.hypot(*np.asarray(people[1], float).reshape(-1, 2).T) >= c.people_min_speed
+            if walking.any():
+                pos, vel = (np.asarray(a, float).reshape(-1, 2)[walking] for a in people)
+                gap = np.hypot(*(obstacles[:, None] - pos[None]).transpose(2, 0, 1)).min(axis=1)
+                still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
+                plan = self._plan_timed(still, pos, vel, goal_dir, crop, candidates)
+                if plan is not None:
+                    return plan
+                return replace(self._plan_static(obstacles, goal_dir, goal_dist, candidates),
+                               speed_cap=c.people_fallback_speed)
+        return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
+
+    def _plan_timed(self, still, pos, vel, goal_dir, crop, candidates) -> LocalPlan | None:
+        """The first free path over the horizons, speed caps and scales, in that order of
+        loops; the grid lookups of one scale serve every cap and horizon."""
+        c = self.config
+        horizons = (c.people_horizon, *c.people_fallback_horizons)
+        points, times = self._predicted_people(pos, vel, max(horizons))
+        dist = np.hypot(points[:, 0], points[:, 1])
+        # A path comes within the clearance of a point at distance d only from arc d − clearance
+        # on (less the grid's rounding): a point beyond every window's reach cannot block.
+        margin = c.library.clearance * max(c.scales) + 0.25
+        latest = np.max([self._arc_window(times, cap)[1] for cap in c.people_speeds], axis=0)
+        useful = latest >= dist - margin
+        points, times, dist, latest = points[useful], times[useful], dist[useful], latest[useful]
+        furthest = float(latest.max(initial=0.0))  # no window reaches a contact further along
+        contacts: dict[float, tuple] = {}
+        for horizon in horizons:
+            for cap in c.people_speeds:
+                before, after = self._arc_window(times, cap)
+                after = np.where(times <= horizon + 1e-9, after, -np.inf)  # beyond this horizon: ignored
+                for scale in c.scales:
+                    reachable = after >= dist - c.library.clearance * scale - 0.25
+                    if scale not in contacts:
+                        contacts[scale] = self._contacts(np.concatenate([still, points]), len(points), crop, scale,
+                                                         candidates, furthest)
+                    plan = self._choose(contacts[scale], reachable, before, after, goal_dir, crop, scale, candidates)
+                    if plan is not None:
+                        return replace(plan, speed_cap=cap)
+        return None
+
+    def _plan_static(self, obstacles, goal_dir, goal_dist, candidates) -> LocalPlan:
+        c = self.config
         attempts = [(s, c.range) for s in c.scales]
         r = c.range - c.range_step
         while r >= c.min_range - 1e-9:
@@ -104,24 +172,74 @@ class LocalPlanner:
                 return plan
         return LocalPlan(None, c.scales[-1], c.min_range, 0.0, -1, 0)
 
+    def _predicted_people(self, pos: np.ndarray, vel: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+        """Points of every walker's disc every people_step up to ``horizon`` (centre and six
+        on the rim), and the time (s) of each."""
+        c = self.config
+        times = np.arange(0.0, horizon + 1e-9, c.people_step)  # (S,)
+        centres = pos[:, None] + vel[:, None] * times[None, :, None]  # (K, S, 2)
+        ring = c.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
+        offsets = np.concatenate([[0.0], ring])
+        disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
+        return disc.reshape(-1, 2), np.broadcast_to(times[None, :, None], disc.shape[:3]).ravel()
+
+    def _arc_window(self, times: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray]:
+        """Arc window (m) of points at ``times`` about where the robot is then if it goes
+        from its present speed to ``cap`` at its acceleration."""
+        c = self.config
+        ramp = min(abs(cap - self.speed) / c.accel, float(times.max(initial=0.0)))  # s until the speed is cap
+        speed_then = self.speed + np.sign(cap - self.speed) * c.accel * np.minimum(times, ramp)
+        covered = np.where(times <= ramp, (self.speed + speed_then) / 2 * times,
+                           (self.speed + cap) / 2 * ramp + cap * (times - ramp))
+        return covered - c.people_arc_before, covered + c.people_arc_after
+
     def _evaluate(self, obstacles, goal_dir, crop, scale, candidates) -> LocalPlan | None:
+        """The best path free of ``obstacles`` up to ``crop`` (None: none scores)."""
+        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), np.zeros(0, bool),
+                            np.zeros(0), np.zeros(0), goal_dir, crop, scale, candidates)
+
+    def _contacts(self, obstacles, timed, crop, scale, candidates, furthest=0.0) -> tuple[np.ndarray, tuple]:
+        """Blocking counts (R, 343) of the plain points (all but the last ``timed``) up to
+        ``crop``, and every (candidate rotation, path, first-contact arc in arc_resolution
+        units, index among them) of the ``timed`` points at the end within the clearance,
+        first contact up to ``furthest`` (m)."""
         c, lib = self.config, self.library
         rot = self.rotations[candidates]
-        near = obstacles[np.hypot(obstacles[:, 0], obstacles[:, 1]) <= crop + c.library.clearance * scale]
+        index = np.flatnonzero(np.hypot(obstacles[:, 0], obstacles[:, 1]) <= crop + c.library.clearance * scale)
+        near = obstacles[index]
         # Points in each candidate library frame: rotate by −rotation, scale by 1/scale.
         cos, sin = np.cos(rot)[:, None], np.sin(rot)[:, None]
         local = np.stack([cos * near[:, 0] + sin * near[:, 1], -sin * near[:, 0] + cos * near[:, 1]], -1) / scale
         cells, inside = lib.cell_index(local)  # (R, M)
-        crop_q = int(crop / scale / c.library.arc_resolution)
         rows, cols = np.nonzero(inside)  # points on the grid, by rotation
         cell = cells[rows, cols]
-        lo, n = lib.indptr[cell], lib.indptr[cell + 1] - lib.indptr[cell]
-        entry = np.repeat(lo, n) + ragged_arange(n)  # every (point, touching path) entry
-        close = lib.contact_arc[entry] <= crop_q
-        key = np.repeat(rows, n)[close] * lib.num_paths + lib.contact_path[entry][close]
-        counts = np.bincount(key, minlength=len(rot) * lib.num_paths).reshape(len(rot), lib.num_paths)
-        blocked = counts >= c.points_to_block  # (R, 343)
-        free = ~blocked
+        start, n = lib.indptr[cell], lib.indptr[cell + 1] - lib.indptr[cell]
+        entry = np.repeat(start, n) + ragged_arange(n)  # every (point, touching path) entry
+        rows, point, path, arc = np.repeat(rows, n), index[np.repeat(cols, n)], lib.contact_path[entry], lib.contact_arc[entry]
+        plain = point < len(obstacles) - timed
+        crop_q = int(crop / scale / c.library.arc_resolution)
+        keep = plain & (arc <= crop_q)
+        counts = np.bincount(rows[keep] * lib.num_paths + path[keep], minlength=len(rot) * lib.num_paths)
+        rest = ~plain & (arc <= np.ceil(furthest / (scale * c.library.arc_resolution)))
+        return counts.reshape(len(rot), lib.num_paths), (rows[rest], path[rest], arc[rest],
+                                                         point[rest] - (len(obstacles) - timed))
+
+    def _choose(self, contacts, reachable, before, after, goal_dir, crop, scale, candidates) -> LocalPlan | None:
+        """The best path given the ``contacts`` of plain and timed points, each timed point
+        blocking within its arc window [before, after] (m) if ``reachable``; None when no
+        free path scores."""
+        c, lib = self.config, self.library
+        rot = self.rotations[candidates]
+        counts, (rows, path, arc, k) = contacts
+        if len(k):
+            unit = scale * c.library.arc_resolution
+            lo = np.floor(np.maximum(before, 0.0) / unit)
+            hi = np.where(reachable, np.minimum(np.ceil(after / unit), int(crop / scale / c.library.arc_resolution)), -1)
+            hit = (arc >= lo[k]) & (arc <= hi[k])
+            if hit.any():  # one timed point blocks
+                counts = counts + c.points_to_block * np.bincount(rows[hit] * lib.num_paths + path[hit],
+                                                                  minlength=counts.size).reshape(counts.shape)
+        free = counts < c.points_to_block  # (R, 343)
         if not free.any():
             return None
         end_dir = lib.end_direction[None, :] + rot[:, None]
@@ -152,10 +270,15 @@ class LocalPlanner:
         heading_error = math.atan2(target[1], target[0])
         omega = float(np.clip(c.yaw_gain * heading_error, -c.max_yaw_rate, c.max_yaw_rate))
         top = c.max_speed * min(1.0, goal_dist / c.slow_down_distance)
-        if speed_limit is not None:
-            top = min(top, speed_limit) if speed_limit >= 0.0 else 0.0  # a NaN limit stops it too
-        if abs(heading_error) < c.heading_tolerance:
+        for limit in (speed_limit, plan.speed_cap):
+            if limit is not None:
+                top = min(top, limit) if limit >= 0.0 else 0.0  # a NaN limit stops it too
+        excess = abs(heading_error) - c.heading_tolerance
+        if excess < 0:
             self.speed = min(top, self.speed + c.accel * dt)
-        else:
+        elif c.heading_slow_range <= 0:
             self.speed = max(0.0, self.speed - c.accel * dt)
+        else:
+            target = top * max(0.0, 1.0 - excess / c.heading_slow_range)
+            self.speed = float(np.clip(target, self.speed - c.accel * dt, self.speed + c.accel * dt))
         return Command(self.speed, omega)
