@@ -123,6 +123,12 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     capsys.readouterr()
     assert main([*base, "--planner", "direct", "--set", "local.warp=1"]) == 2
     assert "local.people_horizon" in capsys.readouterr().err
+    assert main([*base, "--planner", "direct-timed", "--set", "local.people_speeds=1.0,0.5"]) == 0
+    assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
+    assert main([*base, "--planner", "direct-timed", "--set", "local.people_speeds=fast,slow"]) == 2
+    assert "comma-separated numbers" in capsys.readouterr().err
+    assert main([*base, "--planner", "orca", "--set", "local.range=3.0"]) == 2
+    assert "no local planner" in capsys.readouterr().err
 
 
 def test_planners_drive_their_own_local_planner_unless_told():
@@ -216,3 +222,8 @@ def test_compare_pairs_episodes_by_seed_and_names_bad_lines(tmp_path, capsys):
     assert "bad.jsonl, line 2" in capsys.readouterr().err
     assert main(["nav", "compare", a, write("c.jsonl", [record(7, 1)])]) == 2
     assert "share no seed" in capsys.readouterr().err
+    assert main(["nav", "compare", a, write("d.jsonl", [record(0, 1), record(0, 2)])]) == 2
+    assert "d.jsonl, line 2: seed 0 appears twice" in capsys.readouterr().err
+    odd = record(0, 1) | {"metrics": {"collisions": "many"}}
+    assert main(["nav", "compare", a, write("e.jsonl", [odd])]) == 2
+    assert "e.jsonl, line 1" in capsys.readouterr().err

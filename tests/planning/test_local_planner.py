@@ -158,7 +158,7 @@ def test_predicted_people_keep_more_room_from_a_walker_crossing_the_robots_way()
         assert np.hypot(*(poses[-1, :2] - [7, 0])) < 0.2
         times = np.arange(len(poses)) * 0.1
         gaps[name] = min(np.hypot(*(people(t)[0][0] - p[:2])) for t, p in zip(times, poses))
-    assert gaps["timed"] > gaps["plain"] + 0.25  # centre distances: 0.93 m against 0.58 m
+    assert gaps["timed"] > gaps["plain"] + 0.25  # centre distances: 1.09 m against 0.58 m
 
 
 def test_heading_slow_range_keeps_speed_through_small_turns():

@@ -41,6 +41,8 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
             raise GroupnavError(f"--set {item}: expected social.KEY=VALUE or local.KEY=VALUE with KEY one of "
                                 + ", ".join(f"{p}.{k}" for p, names in known.items() for k in names))
         values[prefix][name] = coerce_value(key, raw, known[prefix][name])
+    if values["local"] and PLANNERS[args.planner].controller is not None:
+        raise GroupnavError(f"--set local.*: planner {args.planner!r} commands velocities itself, with no local planner")
     local = replace(planner_local_config(args.planner), **values["local"]) if values["local"] else None
     return NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint,
                      social=SocialPlannerConfig(**values["social"]), local=local)

@@ -111,13 +111,19 @@ def load_episodes(path: str | Path) -> dict[int, dict]:
     for number, line in enumerate(path.read_text().splitlines(), 1):
         if not line.strip():
             continue
+        where = f"{path}, line {number}"
         try:
             record = json.loads(line)
-            if record["status"] == "ok":
-                episodes[int(record["seed"])] = record["metrics"]
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-            raise GroupnavError(f"{path}, line {number}: expected an episode record with seed, status and "
+            seed = int(record["seed"])
+            if record["status"] != "ok":
+                continue
+            metrics = {k: None if v is None else float(v) for k, v in record["metrics"].items()}
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise GroupnavError(f"{where}: expected an episode record with seed, status and numeric "
                                 f"metrics ({type(exc).__name__}: {exc})") from None
+        if seed in episodes:
+            raise GroupnavError(f"{where}: seed {seed} appears twice: one run per file")
+        episodes[seed] = metrics
     return episodes
 
 

@@ -110,9 +110,12 @@ def coerce_value(name: str, raw: str, kind: type):
             if raw.lower() not in ("true", "false", "1", "0"):
                 raise ValueError
             return raw.lower() in ("true", "1")
+        if kind is tuple:
+            return tuple(float(x) for x in raw.split(","))
         return kind(raw)
     except ValueError:
-        raise GroupnavError(f"--set {name}={raw}: expected a {kind.__name__}") from None
+        expected = "comma-separated numbers" if kind is tuple else f"a {kind.__name__}"
+        raise GroupnavError(f"--set {name}={raw}: expected {expected}") from None
 
 
 def load_train_config(path: str | os.PathLike | None = None, overrides: list[str] = (), **explicit) -> TrainConfig:

@@ -53,10 +53,12 @@ class LocalPlannerConfig:
     # put back where constant velocity says they will be every people_step up to
     # people_horizon, each a disc of people_radius. A predicted disc blocks a path only
     # where the robot will be about then: the path's first contact within people_arc_before
-    # behind to people_arc_after ahead of the arc length the robot covers by then at the
-    # speed cap. The caps in people_speeds are tried in order (with every path scale), the
-    # first with a free path wins and caps the robot's speed; with none, the plain scan
-    # decides at the lowest cap.
+    # (at least the path's 2 · clearance · scale within reach of a point) behind to
+    # people_arc_after ahead of the arc length the robot covers by then going to the speed
+    # cap at people_accel. The caps in people_speeds are tried in order (with every path
+    # scale), the first with a free path wins and caps the robot's speed; then the same
+    # over each shorter horizon in people_fallback_horizons; with none, the plain scan
+    # decides and the speed is capped at people_fallback_speed.
     predict_people: bool = False
     people_min_speed: float = 0.3  # m/s; slower people stay in the scan as they are
     people_horizon: float = 2.0  # s
@@ -65,8 +67,9 @@ class LocalPlannerConfig:
     people_arc_before: float = 0.9  # m, about a path's length within clearance of a disc it crosses
     people_arc_after: float = 0.5  # m
     people_speeds: tuple[float, ...] = (1.0, 0.6, 0.3)  # m/s
-    people_fallback_horizons: tuple[float, ...] = ()  # s
+    people_fallback_horizons: tuple[float, ...] = ()  # s, shorter horizons to try before the fallback
     people_fallback_speed: float = 0.3  # m/s
+    people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
 
 
 @dataclass(frozen=True)
@@ -138,23 +141,21 @@ class LocalPlanner:
         points, times = self._predicted_people(pos, vel, max(horizons))
         dist = np.hypot(points[:, 0], points[:, 1])
         # A path comes within the clearance of a point at distance d only from arc d − clearance
-        # on (less the grid's rounding): a point beyond every window's reach cannot block.
-        margin = c.library.clearance * max(c.scales) + 0.25
-        latest = np.max([self._arc_window(times, cap)[1] for cap in c.people_speeds], axis=0)
-        useful = latest >= dist - margin
-        points, times, dist, latest = points[useful], times[useful], dist[useful], latest[useful]
+        # on (less the grid's rounding, under 0.11 m): a point beyond every window's reach
+        # cannot block.
+        latest = np.max([self._covered(times, cap) for cap in c.people_speeds], axis=0) + c.people_arc_after
+        useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
+        points, times, latest = points[useful], times[useful], latest[useful]
         furthest = float(latest.max(initial=0.0))  # no window reaches a contact further along
         contacts: dict[float, tuple] = {}
         for horizon in horizons:
             for cap in c.people_speeds:
-                before, after = self._arc_window(times, cap)
-                after = np.where(times <= horizon + 1e-9, after, -np.inf)  # beyond this horizon: ignored
+                covered = np.where(times <= horizon + 1e-9, self._covered(times, cap), np.nan)  # NaN: ignored
                 for scale in c.scales:
-                    reachable = after >= dist - c.library.clearance * scale - 0.25
                     if scale not in contacts:
                         contacts[scale] = self._contacts(np.concatenate([still, points]), len(points), crop, scale,
                                                          candidates, furthest)
-                    plan = self._choose(contacts[scale], reachable, before, after, goal_dir, crop, scale, candidates)
+                    plan = self._choose(contacts[scale], covered, goal_dir, crop, scale, candidates)
                     if plan is not None:
                         return replace(plan, speed_cap=cap)
         return None
@@ -183,20 +184,19 @@ class LocalPlanner:
         disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
         return disc.reshape(-1, 2), np.broadcast_to(times[None, :, None], disc.shape[:3]).ravel()
 
-    def _arc_window(self, times: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray]:
-        """Arc window (m) of points at ``times`` about where the robot is then if it goes
-        from its present speed to ``cap`` at its acceleration."""
+    def _covered(self, times: np.ndarray, cap: float) -> np.ndarray:
+        """Arc length (m) the robot covers by ``times`` going from its present (commanded)
+        speed to ``cap`` at people_accel."""
         c = self.config
-        ramp = min(abs(cap - self.speed) / c.accel, float(times.max(initial=0.0)))  # s until the speed is cap
-        speed_then = self.speed + np.sign(cap - self.speed) * c.accel * np.minimum(times, ramp)
-        covered = np.where(times <= ramp, (self.speed + speed_then) / 2 * times,
-                           (self.speed + cap) / 2 * ramp + cap * (times - ramp))
-        return covered - c.people_arc_before, covered + c.people_arc_after
+        ramp = min(abs(cap - self.speed) / c.people_accel, float(times.max(initial=0.0)))  # s until at cap
+        speed_then = self.speed + np.sign(cap - self.speed) * c.people_accel * np.minimum(times, ramp)
+        return np.where(times <= ramp, (self.speed + speed_then) / 2 * times,
+                        (self.speed + cap) / 2 * ramp + cap * (times - ramp))
 
     def _evaluate(self, obstacles, goal_dir, crop, scale, candidates) -> LocalPlan | None:
         """The best path free of ``obstacles`` up to ``crop`` (None: none scores)."""
-        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), np.zeros(0, bool),
-                            np.zeros(0), np.zeros(0), goal_dir, crop, scale, candidates)
+        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), np.zeros(0), goal_dir, crop,
+                            scale, candidates)
 
     def _contacts(self, obstacles, timed, crop, scale, candidates, furthest=0.0) -> tuple[np.ndarray, tuple]:
         """Blocking counts (R, 343) of the plain points (all but the last ``timed``) up to
@@ -224,18 +224,20 @@ class LocalPlanner:
         return counts.reshape(len(rot), lib.num_paths), (rows[rest], path[rest], arc[rest],
                                                          point[rest] - (len(obstacles) - timed))
 
-    def _choose(self, contacts, reachable, before, after, goal_dir, crop, scale, candidates) -> LocalPlan | None:
-        """The best path given the ``contacts`` of plain and timed points, each timed point
-        blocking within its arc window [before, after] (m) if ``reachable``; None when no
-        free path scores."""
+    def _choose(self, contacts, covered, goal_dir, crop, scale, candidates) -> LocalPlan | None:
+        """The best path given the ``contacts`` of plain and timed points; a timed point blocks
+        where its first contact lies within its window about the arc the robot has
+        ``covered`` (m, NaN: never) by its time; None when no free path scores."""
         c, lib = self.config, self.library
         rot = self.rotations[candidates]
         counts, (rows, path, arc, k) = contacts
         if len(k):
             unit = scale * c.library.arc_resolution
-            lo = np.floor(np.maximum(before, 0.0) / unit)
-            hi = np.where(reachable, np.minimum(np.ceil(after / unit), int(crop / scale / c.library.arc_resolution)), -1)
-            hit = (arc >= lo[k]) & (arc <= hi[k])
+            before = max(c.people_arc_before, 2 * c.library.clearance * scale)
+            with np.errstate(invalid="ignore"):  # NaN windows compare false: they block nothing
+                lo = np.floor(np.maximum(covered - before, 0.0) / unit)
+                hi = np.minimum(np.ceil((covered + c.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
+                hit = (arc >= lo[k]) & (arc <= hi[k])
             if hit.any():  # one timed point blocks
                 counts = counts + c.points_to_block * np.bincount(rows[hit] * lib.num_paths + path[hit],
                                                                   minlength=counts.size).reshape(counts.shape)
@@ -257,8 +259,9 @@ class LocalPlanner:
         return LocalPlan(path, scale, crop, math.degrees(ang), int(best_group), int(free.sum()))
 
     def follow(self, plan: LocalPlan, goal: np.ndarray, dt: float, speed_limit: float | None = None) -> Command:
-        """Heading controller on the plan; speed ramps only while the heading is right and
-        stays below ``speed_limit`` (m/s) when one is given."""
+        """Heading controller on the plan; speed ramps only while the heading is right (within
+        heading_slow_range beyond it, it eases toward a lower speed) and stays below
+        ``speed_limit`` (m/s) when one is given, and below the plan's speed cap."""
         c = self.config
         goal_dist = float(np.hypot(*goal))
         if plan.path is None or goal_dist < c.goal_tolerance:
