@@ -47,7 +47,7 @@ def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple
     shown = planners[-1]
     for suffix in (".gif", ".mp4") if mp4_available() else (".gif",):  # MP4 with the [mp4] extra
         files.append(animate(results[shown].trace, out / f"episode_{shown}{suffix}", results[shown].waypoints,
-                             scenario.segments(), every=3, title=shown))
+                             scenario.segments(), every=3, title=shown, followed=results[shown].followed))
     metrics = {p: r.metrics for p, r in results.items()}
     table = markdown_table(["metric", *planners], [[k, *(_fmt(metrics[p][k]) for p in planners)] for k in SHOWN])
     (out / "metrics.md").write_text(f"# {scenario.name}, seed {seed}\n\n{table}\n")

@@ -32,3 +32,15 @@ def test_mp4_through_the_extra_and_clear_errors(tmp_path):
     assert "h264" in probe.stderr and "Video:" in probe.stderr  # ffmpeg reads it back as an H.264 video
     with pytest.raises(GroupnavError, match="expected a .gif or .mp4"):
         animate(result.trace, tmp_path / "e.avi", result.waypoints, scenario.segments())
+
+
+def test_gif_rings_the_group_followed(tmp_path):
+    scenario = replace(load_scenario("paper-2groups"), duration=4.0)
+    result = run_episode(scenario, 0, NavConfig(planner="group-navigan", counterfactual=False))
+    assert len(result.followed) == len(result.trace.robot_xy)
+    counts = [len(f) for f in result.followed]
+    assert max(counts) >= 2  # the robot falls in behind the group walking its way
+    gif = animate(result.trace, tmp_path / "f.gif", result.waypoints, scenario.segments(), every=10,
+                  followed=result.followed)
+    with Image.open(gif) as im:
+        assert im.n_frames == len(range(0, len(result.trace.robot_xy), 10))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -107,6 +107,9 @@ class EpisodeResult:
     trace: EpisodeTrace
     waypoints: np.ndarray  # (T, 2) the waypoint in force at each step
     timing: dict
+    # per step, where the tracks of the group being followed are ((K, 2), K = 0 when none):
+    # what the robot believes it follows, from perception
+    followed: list[np.ndarray] = field(default_factory=list)
 
 
 def _to_robot(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -117,6 +120,14 @@ def _to_robot(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 def _to_map(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return np.asarray(points, float) @ np.array([[c, s], [-s, c]]) + pose[:2]
+
+
+def followed_positions(plan: Waypoint | None, tracks: list[Track]) -> np.ndarray:
+    """(K, 2) map positions of the tracks the plan follows that are still tracked now."""
+    if plan is None or plan.followed_ids is None:
+        return np.zeros((0, 2))
+    ids = set(int(i) for i in plan.followed_ids)
+    return np.array([t.position for t in tracks if t.id in ids], float).reshape(-1, 2)
 
 
 def people_in_robot_frame(tracks: list[Track], pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -227,7 +238,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
     history = RobotHistory()
     waypoint, social_plan = goal, None
     next_plan = 0.0
-    records, waypoints = [], []
+    records, waypoints, followed = [], [], []
     cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
     per_step = []  # the whole stack's time per step, for medians
     steps = 0
@@ -262,6 +273,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
         cost["local"] += t3 - t2
         per_step.append(t3 - t0)
         waypoints.append(np.asarray(waypoint, float))
+        followed.append(followed_positions(social_plan, tracks))
         if on_step is not None:
             on_step(StepRecord(world.t, scan, tracks, pose, world.robot.pose.copy(), goal, np.asarray(waypoint, float),
                                social_plan, local_path, command))
@@ -270,6 +282,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
         if config.stop_at_goal and world.robot_at_goal():
             records.append(world.ground_truth())
             waypoints.append(np.asarray(waypoint, float))
+            followed.append(followed[-1])
             break
     trace = _trace(records, world.dt, world.robot.limits.radius, goal)
     if config.counterfactual:
@@ -279,4 +292,4 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
     timing = {k: 1e3 * v / max(steps, 1) for k, v in cost.items()}
     timing["stack_ms_per_step"] = sum(timing.values())
     timing["stack_ms_median"] = 1e3 * float(np.median(per_step)) if per_step else 0.0
-    return EpisodeResult(metrics, trace, np.array(waypoints), timing)
+    return EpisodeResult(metrics, trace, np.array(waypoints), timing, followed)

@@ -65,9 +65,11 @@ def plot_trajectories(traces: dict[str, EpisodeTrace], out: str | Path, segments
 
 
 def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None = None,
-            segments: np.ndarray | None = None, every: int = 2, fps: int = 10, title: str = "") -> Path:
+            segments: np.ndarray | None = None, every: int = 2, fps: int = 10, title: str = "",
+            followed: list[np.ndarray] | None = None) -> Path:
     """A GIF (or, by the file name, an MP4) of one episode: people as discs in group colours,
-    the robot, its waypoint."""
+    the robot, its waypoint, and rings on the tracks of the group it follows (``followed``:
+    per step (K, 2), as ``EpisodeResult.followed``)."""
     out = Path(out)
     writer = _writer(out, fps)
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -85,6 +87,7 @@ def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None =
     ax.add_patch(robot)
     (path,) = ax.plot([], [], color="#d62728", lw=1.5)
     (wp,) = ax.plot([], [], "x", color="#d62728", ms=9)
+    rings = ax.scatter([], [], s=[], facecolors="none", edgecolors="#d62728", linewidths=1.5)
     label = ax.set_title(title)
     # Marker area in points² for the pedestrians' radii at this axes scale.
     scale = (ax.transData.transform((1, 0))[0] - ax.transData.transform((0, 0))[0]) * 72 / fig.dpi
@@ -100,8 +103,12 @@ def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None =
         path.set_data(trace.robot_xy[: t + 1, 0], trace.robot_xy[: t + 1, 1])
         if waypoints is not None and t < len(waypoints):
             wp.set_data([waypoints[t, 0]], [waypoints[t, 1]])
-        label.set_text(f"{title}  t = {t * trace.dt:.1f} s")
-        return people, robot, path, wp, label
+        if followed is not None and t < len(followed):
+            rings.set_offsets(followed[t] if len(followed[t]) else np.zeros((0, 2)))
+            rings.set_sizes(np.full(len(followed[t]), np.pi * (0.45 * scale) ** 2))
+        following = followed is not None and t < len(followed) and len(followed[t]) > 0
+        label.set_text(f"{title}  t = {t * trace.dt:.1f} s" + ("  (following the ringed group)" if following else ""))
+        return people, robot, path, wp, rings, label
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     anim.save(out, writer=writer)
