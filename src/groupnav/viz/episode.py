@@ -82,7 +82,7 @@ def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None =
     ax.set_aspect("equal")
     ax.plot(*trace.goal, "*", color="magenta", ms=14)
     colours = [_group_colour(int(g)) for g in trace.ped_group]
-    people = ax.scatter([], [], s=[], c=[])
+    people = ax.scatter([], [], s=[])  # no c: a colour-mapped empty array would draw the discs hollow
     robot = plt.Circle((0, 0), trace.robot_radius, color="#d62728")
     ax.add_patch(robot)
     (path,) = ax.plot([], [], color="#d62728", lw=1.5)
