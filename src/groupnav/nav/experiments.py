@@ -136,7 +136,7 @@ def paired_comparison(a: dict[int, dict], b: dict[int, dict]) -> dict:
         raise GroupnavError("the two runs share no seed: compare runs of the same seeds")
     out = {"seeds": len(seeds), "metrics": {}}
     for key, source in SUMMARY_KEYS.items():
-        pairs = [(float(a[s][source]), float(b[s][source])) for s in seeds
+        pairs = [(a[s][source], b[s][source]) for s in seeds  # floats or None (load_episodes)
                  if a[s].get(source) is not None and b[s].get(source) is not None]
         diff = mean_ci95([y - x for x, y in pairs])
         out["metrics"][key] = {"a": mean_ci95([x for x, _ in pairs])["mean"], "b": mean_ci95([y for _, y in pairs])["mean"],

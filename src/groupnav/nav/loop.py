@@ -112,9 +112,13 @@ class EpisodeResult:
     followed: list[np.ndarray] = field(default_factory=list)
 
 
+def _rotate_to_robot(vectors: np.ndarray, yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.asarray(vectors, float) @ np.array([[c, -s], [s, c]])
+
+
 def _to_robot(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    return (np.asarray(points, float) - pose[:2]) @ np.array([[c, -s], [s, c]])
+    return _rotate_to_robot(np.asarray(points, float) - pose[:2], pose[2])
 
 
 def _to_map(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -134,8 +138,8 @@ def people_in_robot_frame(tracks: list[Track], pose: np.ndarray) -> tuple[np.nda
     """The tracks' positions and velocities (K, 2) each, robot frame."""
     if not tracks:
         return np.zeros((0, 2)), np.zeros((0, 2))
-    velocities = np.array([t.velocity for t in tracks], float)
-    return _to_robot(np.array([t.position for t in tracks], float), pose), _to_robot(velocities + pose[:2], pose)
+    return (_to_robot(np.array([t.position for t in tracks], float), pose),
+            _rotate_to_robot(np.array([t.velocity for t in tracks], float), pose[2]))
 
 
 def obstacle_points(scan: Scan, social_plan: Waypoint | None, pose: np.ndarray, local: LocalPlanner) -> np.ndarray:

@@ -21,6 +21,7 @@ from groupnav.eval.navigation import EpisodeTrace  # noqa: E402
 
 ROBOT_COLOURS = {"direct": "#e6a100", "group-navigan": "#d62728", "navigan": "#9467bd", "sgan": "#8c564b", "cv": "#17becf"}
 GROUP_CMAP = plt.get_cmap("tab10")
+RING_RADIUS = 0.45  # m, around a followed person: clear of the disc (radius ≤ 0.3 m)
 
 
 def _group_colour(group: int) -> str:
@@ -103,11 +104,10 @@ def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None =
         path.set_data(trace.robot_xy[: t + 1, 0], trace.robot_xy[: t + 1, 1])
         if waypoints is not None and t < len(waypoints):
             wp.set_data([waypoints[t, 0]], [waypoints[t, 1]])
-        if followed is not None and t < len(followed):
-            rings.set_offsets(followed[t] if len(followed[t]) else np.zeros((0, 2)))
-            rings.set_sizes(np.full(len(followed[t]), np.pi * (0.45 * scale) ** 2))
-        following = followed is not None and t < len(followed) and len(followed[t]) > 0
-        label.set_text(f"{title}  t = {t * trace.dt:.1f} s" + ("  (following the ringed group)" if following else ""))
+        ringed = followed[t] if followed is not None and t < len(followed) else np.zeros((0, 2))
+        rings.set_offsets(ringed)
+        rings.set_sizes(np.full(len(ringed), np.pi * (RING_RADIUS * scale) ** 2))
+        label.set_text(f"{title}  t = {t * trace.dt:.1f} s" + ("  (following the ringed group)" if len(ringed) else ""))
         return people, robot, path, wp, rings, label
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)

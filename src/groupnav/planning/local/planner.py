@@ -143,19 +143,20 @@ class LocalPlanner:
         # A path comes within the clearance of a point at distance d only from arc d − clearance
         # on (less the grid's rounding, under 0.11 m): a point beyond every window's reach
         # cannot block.
-        latest = np.max([self._covered(times, cap) for cap in c.people_speeds], axis=0) + c.people_arc_after
+        covered = np.stack([self._covered(times, cap) for cap in c.people_speeds])  # (caps, points)
+        latest = covered.max(axis=0) + c.people_arc_after
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
-        points, times, latest = points[useful], times[useful], latest[useful]
-        furthest = float(latest.max(initial=0.0))  # no window reaches a contact further along
+        points, times, covered = points[useful], times[useful], covered[:, useful]
+        furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
         contacts: dict[float, tuple] = {}
         for horizon in horizons:
-            for cap in c.people_speeds:
-                covered = np.where(times <= horizon + 1e-9, self._covered(times, cap), np.nan)  # NaN: ignored
+            for cap, covered_at_cap in zip(c.people_speeds, covered):
+                within = np.where(times <= horizon + 1e-9, covered_at_cap, np.nan)  # NaN: ignored
                 for scale in c.scales:
                     if scale not in contacts:
                         contacts[scale] = self._contacts(np.concatenate([still, points]), len(points), crop, scale,
                                                          candidates, furthest)
-                    plan = self._choose(contacts[scale], covered, goal_dir, crop, scale, candidates)
+                    plan = self._choose(contacts[scale], within, goal_dir, crop, scale, candidates)
                     if plan is not None:
                         return replace(plan, speed_cap=cap)
         return None
