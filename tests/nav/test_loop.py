@@ -132,8 +132,10 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
 
 
 def test_planners_drive_their_own_local_planner_unless_told():
-    assert not any(planner_local_config(p).predict_people for p in ("direct", "group-navigan", "group-navigan-paper"))
-    assert planner_local_config("direct-timed").predict_people
+    assert not any(planner_local_config(p).predict_people for p in ("direct", "group-navigan-paper"))
+    # group-navigan and its ablations share one local planner, so they differ in one thing only
+    assert all(planner_local_config(p).predict_people
+               for p in ("direct-timed", "group-navigan", "oracle-group-navigan", "navigan", "sgan", "cv"))
     scenario = short(seconds=2.0)
     timed = run_episode(scenario, 1, NavConfig(planner="direct-timed")).trace.robot_xy
     plain = run_episode(scenario, 1, NavConfig(planner="direct")).trace.robot_xy

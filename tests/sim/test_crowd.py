@@ -107,3 +107,34 @@ def test_respawn_keeps_density_and_leave_empties():
     assert min(counts) == 1 and w.ground_truth().ids[0] > 0  # respawned with a new identity
     w = World(replace(base, on_goal="leave"))
     assert [len(gt.ids) for gt in _run(w)][-1] == 0
+
+
+def _respawn_steps(world: World) -> list[int]:
+    """The steps at which the walker got a new identity."""
+    ids = [gt.ids[0] for gt in _run(world)]
+    return [k for k in range(1, len(ids)) if ids[k] != ids[k - 1]]
+
+
+def test_respawn_waits_for_the_robot_to_be_clear_and_the_counterfactual_replays_it():
+    # A walker looping from x = 1 to 11 past a robot parked 2 m from its start: with a 4 m
+    # clearance it must not reappear while the robot stands there; the robot drives off
+    # after 12 s (ahead of the walker's first arrival, so no contact), then it may.
+    base = Scenario(name="loop", area=(12.0, 6.0), robot=RobotSpec(start=(3.5, 4.0), goal=(11.0, 4.0)),
+                    duration=40.0, individuals=(GroupSpec(size=1, start=(1.0, 2.0), goal=(11.0, 2.0)),))
+
+    def drive(world: World) -> tuple[list[int], list[np.ndarray]]:
+        ids, robot = [], []
+        while not world.done:
+            world.step(Command(0.0 if world.t < 12.0 else 1.0, 0.0))
+            ids.append(world.ground_truth().ids[0] if len(world.ground_truth().ids) else -1)
+            robot.append(world.robot.position.copy())
+        return [k for k in range(1, len(ids)) if ids[k] != ids[k - 1]], robot
+
+    instant, _ = drive(World(base))
+    waited, robot = drive(World(replace(base, respawn_clearance=4.0)))
+    assert instant and waited and waited[0] > instant[0] + 10  # held until the robot left
+    assert waited[0] >= round(12.0 / base.dt)
+    # the same episode without the robot (invisible) but with its positions: the same arrivals
+    ghost = replace(base, respawn_clearance=4.0, robot=replace(base.robot, visible=False))
+    assert _respawn_steps(World(ghost, respawn_ghost=np.array(robot)))[0] == waited[0]
+    assert _respawn_steps(World(ghost))[0] == instant[0]  # no ghost: the invisible robot holds nothing up

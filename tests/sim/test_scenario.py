@@ -83,6 +83,7 @@ def test_load_by_path_and_heading_goal(tmp_path):
         (("heading_deg = 90", "goal = [5.0, 5.0]\nheading_deg = 90"), "exactly one of 'goal' or 'heading_deg'"),
         (("[robot]\n", "[robot]\nmax_speed = 0\n"), "'robot.max_speed' must be a number > 0"),
         (('name = "mini"', 'name = "mini"\non_goal = "vanish"'), "'on_goal' must be a string among respawn, leave"),
+        (('name = "mini"', 'name = "mini"\nrespawn_clearance = -1'), "'respawn_clearance' must be a number >= 0"),
     ],
 )
 def test_bad_files_name_key_and_expectation(tmp_path, edit, message):

@@ -82,15 +82,13 @@ def hull_distance(point: np.ndarray, members: np.ndarray) -> np.ndarray:
     return dist
 
 
-def group_intrusions(trace: EpisodeTrace) -> tuple[int, float]:
-    """Entries of the robot into a group's space (the convex hull of the members present,
-    at least two, inflated by their radius) and the fraction of time inside any of them."""
-    inside_any = np.zeros(len(trace.robot_xy), bool)
-    entries = 0
-    for gid in np.unique(trace.ped_group[trace.ped_group >= 0]):  # a handful of groups per episode
+def group_spaces(trace: EpisodeTrace) -> tuple[np.ndarray, np.ndarray]:
+    """Group ids (G,) and whether the robot is inside each one's space (T, G): the convex
+    hull of the members present, at least two, inflated by their radius."""
+    gids = [g for g in np.unique(trace.ped_group[trace.ped_group >= 0]) if (trace.ped_group == g).sum() >= 2]
+    inside = np.zeros((len(trace.robot_xy), len(gids)), bool)
+    for col, gid in enumerate(gids):  # a handful of groups per episode
         members = np.flatnonzero(trace.ped_group == gid)
-        if members.size < 2:
-            continue
         xy = trace.ped_xy[:, members]
         present = np.isfinite(xy).all(-1)
         steps = present.sum(axis=1) >= 2
@@ -100,12 +98,15 @@ def group_intrusions(trace: EpisodeTrace) -> tuple[int, float]:
         first = np.argmax(present, axis=1)
         filled = np.where(present[..., None], xy, xy[np.arange(len(xy)), first][:, None, :])
         inflate = float(trace.ped_radius[members].max())
-        dist = np.full(len(xy), np.inf)
-        dist[steps] = hull_distance(trace.robot_xy[steps], filled[steps])
-        inside = dist <= inflate
-        entries += _events(inside)
-        inside_any |= inside
-    return entries, float(inside_any.mean())
+        inside[steps, col] = hull_distance(trace.robot_xy[steps], filled[steps]) <= inflate
+    return np.asarray(gids, int), inside
+
+
+def group_intrusions(trace: EpisodeTrace) -> tuple[int, float]:
+    """Entries of the robot into a group's space (``group_spaces``) and the fraction of time
+    inside any of them."""
+    _, inside = group_spaces(trace)
+    return _events(inside), float(inside.any(axis=1).mean()) if len(inside) else 0.0
 
 
 def disturbance(trace: EpisodeTrace) -> dict:

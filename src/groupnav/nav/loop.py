@@ -43,19 +43,22 @@ class PlannerSpec:
 
 # Ours: the local planner also sees where tracked people walk (LocalPlannerConfig.predict_people),
 # stops when every way crosses someone's, and keeps some speed through small turns where CMU's
-# follower brakes (docs/navigation.md).
+# follower brakes (docs/navigation.md). group-navigan and its ablations drive with it since
+# 2026-12-13 (fewer contacts, 200 paired episodes); direct and group-navigan-paper with CMU's.
 TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback_speed=0.0)
 
 
 PLANNERS: dict[str, PlannerSpec] = {
     "direct": PlannerSpec(),  # the paper's "without social model"
     "direct-timed": PlannerSpec(time_aware=True),  # ablation: our local planner without the social model
-    "group-navigan": PlannerSpec("group-navigan"),  # the paper's system with group following
+    # the paper's system with group following and our time-aware local planner
+    "group-navigan": PlannerSpec("group-navigan", time_aware=True),
     "group-navigan-paper": PlannerSpec("group-navigan", paper_robot=True),  # the paper's system as published
-    "oracle-group-navigan": PlannerSpec("group-navigan", oracle=True),  # perfect perception and groups
-    "navigan": PlannerSpec("navigan"),  # ablation: pooling without groups
-    "sgan": PlannerSpec("sgan"),  # ablation: a predictor that does not know the goal
-    "cv": PlannerSpec("cv"),  # ablation: the robot's own constant-velocity extrapolation
+    # ablations of group-navigan, each changing one thing:
+    "oracle-group-navigan": PlannerSpec("group-navigan", oracle=True, time_aware=True),  # perfect perception, groups
+    "navigan": PlannerSpec("navigan", time_aware=True),  # pooling without groups
+    "sgan": PlannerSpec("sgan", time_aware=True),  # a predictor that does not know the goal
+    "cv": PlannerSpec("cv", time_aware=True),  # the robot's own constant-velocity extrapolation
     **{name: PlannerSpec(controller=name) for name in CONTROLLERS},  # classical robots
 }
 
@@ -190,13 +193,17 @@ def _trace(records: list, dt: float, robot_radius: float, goal: np.ndarray) -> E
     return EpisodeTrace(dt, robot, robot_radius, goal, xy, radius, group)
 
 
-def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, initial: np.ndarray) -> np.ndarray:
+def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, initial: np.ndarray,
+                    robot_xy: np.ndarray) -> np.ndarray:
     """Pedestrian positions (steps, N, 2) of the same seeded episode with the robot invisible.
 
-    Only the walkers present at the start are compared: a respawned walker gets a new
-    id in order of arrival, which differs once the robot has changed who arrives first.
+    Respawns keep clear of where the robot was (``robot_xy`` (steps, 2)), so the robot does
+    not count as disturbance the arrivals it delayed. Only the walkers present at the start
+    are compared: a respawned walker gets a new id in order of arrival, which differs once
+    the robot has changed who arrives first.
     """
-    world = World(replace(scenario, robot=replace(scenario.robot, visible=False)), seed=seed)
+    world = World(replace(scenario, robot=replace(scenario.robot, visible=False)), seed=seed,
+                  respawn_ghost=robot_xy[1:])
     compared = np.intersect1d(ids, initial)
     xy = np.full((steps, len(ids), 2), np.nan)
     for t in range(steps):
@@ -291,7 +298,8 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
     trace = _trace(records, world.dt, world.robot.limits.radius, goal)
     if config.counterfactual:
         ids = np.unique(np.concatenate([r.ids for r in records]))
-        trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids)
+        trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids,
+                                                     trace.robot_xy)
     metrics = episode_metrics(trace)
     timing = {k: 1e3 * v / max(steps, 1) for k, v in cost.items()}
     timing["stack_ms_per_step"] = sum(timing.values())

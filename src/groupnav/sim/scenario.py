@@ -92,6 +92,10 @@ class Scenario:
     seed: int = 0
     on_goal: str = "respawn"
     goal_tolerance: float = 0.5
+    # m: a group respawns only when each member's start has this gap to the robot (and 0.1 m
+    # to everyone else); until then it waits, as if it had not yet walked in. Small values
+    # let walkers appear from thin air beside the robot, a surprise no sensor could give.
+    respawn_clearance: float = 0.1
     description: str = ""
 
     def segments(self) -> np.ndarray:
@@ -433,6 +437,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         seed=t.integer("seed", Scenario.seed, lo=0),
         on_goal=t.string("on_goal", Scenario.on_goal, choices=ON_GOAL),
         goal_tolerance=t.number("goal_tolerance", Scenario.goal_tolerance, lo=0, strict_lo=True),
+        respawn_clearance=t.number("respawn_clearance", Scenario.respawn_clearance, lo=0),
         description=t.string("description", ""),
     )
     t.finish()

@@ -56,8 +56,14 @@ class World:
     """
 
     def __init__(self, scenario: Scenario, lidar: LidarConfig | None = None, pose_noise: PoseNoise | None = None,
-                 params: SocialForceParams | None = None, seed: int | None = None) -> None:
+                 params: SocialForceParams | None = None, seed: int | None = None,
+                 respawn_ghost: np.ndarray | None = None) -> None:
+        """``respawn_ghost`` (T, 2): with an invisible robot, where a robot was after each step
+        of another run, kept ``respawn_clearance`` from respawns as that robot was: a
+        counterfactual run then has the same arrivals."""
         self.scenario = scenario
+        self.respawn_ghost = None if respawn_ghost is None else np.asarray(respawn_ghost, float)
+        self.steps = 0
         self.seed = scenario.seed if seed is None else seed
         self.rng = np.random.default_rng(self.seed)
         self.lidar = lidar or LidarConfig()
@@ -102,9 +108,11 @@ class World:
         self._handle_arrivals()
         self._drift_pose_error()
         self.t += self.dt
+        self.steps += 1
 
     def _handle_arrivals(self) -> None:
-        """Groups whose centre reaches the goal leave, or respawn at their start formation if free."""
+        """Groups whose centre reaches the goal leave, or respawn at their start formation once it is
+        free (``Scenario.respawn_clearance`` from the robot)."""
         c = self.crowd
         if len(c) == 0:
             return
@@ -124,16 +132,25 @@ class World:
             rows = np.flatnonzero(spec == k)
             home = self.start.positions[self.start.spec_index == k]
             others = np.setdiff1d(np.arange(len(c)), rows)
-            pts = np.concatenate([c.pos[others], self.robot.position[None]])
+            robot, robot_clearance = self._respawn_robot()
+            pts = np.concatenate([c.pos[others], robot[None]])
             rad = np.concatenate([c.radius[others], [self.robot.limits.radius]])
             gap = np.linalg.norm(home[:, None] - pts[None], axis=-1) - c.radius[rows][:, None] - rad[None]
-            if (gap < 0.1).any():
+            if (gap[:, :-1] < 0.1).any() or (gap[:, -1] < robot_clearance).any():
                 continue  # start still occupied: try again next step
             c.pos[rows] = home
             d = c.goal[rows] - home
             c.vel[rows] = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9) * c.v0[rows, None]
             c.ids[rows] = self._next_id + np.arange(len(rows))
             self._next_id += len(rows)
+
+    def _respawn_robot(self) -> tuple[np.ndarray, float]:
+        """Where the robot that respawns keep clear of is (now, just after a step), and their gap to it."""
+        if self.scenario.robot.visible:
+            return self.robot.position, self.scenario.respawn_clearance
+        if self.respawn_ghost is not None and len(self.respawn_ghost):
+            return self.respawn_ghost[min(self.steps, len(self.respawn_ghost) - 1)], self.scenario.respawn_clearance
+        return self.robot.position, 0.1
 
     def _drift_pose_error(self) -> None:
         pn = self.pose_noise
