@@ -118,7 +118,7 @@ def _respawn_steps(world: World) -> list[int]:
 def test_respawn_waits_for_the_robot_to_be_clear_and_the_counterfactual_replays_it():
     # A walker looping from x = 1 to 11 past a robot parked 2 m from its start: with a 4 m
     # clearance it must not reappear while the robot stands there; the robot drives off
-    # after 12 s (ahead of the walker's first arrival, so no contact), then it may.
+    # after 12 s (the walker first arrives at about 8 s), then it may.
     base = Scenario(name="loop", area=(12.0, 6.0), robot=RobotSpec(start=(3.5, 4.0), goal=(11.0, 4.0)),
                     duration=40.0, individuals=(GroupSpec(size=1, start=(1.0, 2.0), goal=(11.0, 2.0)),))
 

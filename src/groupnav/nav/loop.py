@@ -197,8 +197,9 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
                     robot_xy: np.ndarray) -> np.ndarray:
     """Pedestrian positions (steps, N, 2) of the same seeded episode with the robot invisible.
 
-    Respawns keep clear of where the robot was (``robot_xy`` (steps, 2)), so the robot does
-    not count as disturbance the arrivals it delayed. Only the walkers present at the start
+    Respawns keep clear of where the robot was (``robot_xy`` (steps, 2)) as in the real run,
+    so the holds the robot caused are not counted as its disturbance (arrivals still differ
+    where the robot changed how a group walked). Only the walkers present at the start
     are compared: a respawned walker gets a new id in order of arrival, which differs once
     the robot has changed who arrives first.
     """

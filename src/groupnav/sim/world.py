@@ -59,8 +59,9 @@ class World:
                  params: SocialForceParams | None = None, seed: int | None = None,
                  respawn_ghost: np.ndarray | None = None) -> None:
         """``respawn_ghost`` (T, 2): with an invisible robot, where a robot was after each step
-        of another run, kept ``respawn_clearance`` from respawns as that robot was: a
-        counterfactual run then has the same arrivals."""
+        of another run; respawns keep ``respawn_clearance`` from it as they did from that
+        robot, so a counterfactual run is not released from the holds the robot caused
+        (its arrivals still differ where the robot changed how a group walked)."""
         self.scenario = scenario
         self.respawn_ghost = None if respawn_ghost is None else np.asarray(respawn_ghost, float)
         self.steps = 0
@@ -145,7 +146,8 @@ class World:
             self._next_id += len(rows)
 
     def _respawn_robot(self) -> tuple[np.ndarray, float]:
-        """Where the robot that respawns keep clear of is (now, just after a step), and their gap to it."""
+        """The position respawns keep clear of (the robot's, or the ghost's, just after this
+        step) and the gap they keep."""
         if self.scenario.robot.visible:
             return self.robot.position, self.scenario.respawn_clearance
         if self.respawn_ghost is not None and len(self.respawn_ghost):
