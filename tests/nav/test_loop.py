@@ -9,7 +9,7 @@ import numpy as np
 
 from groupnav.nav.loop import NavConfig, people_in_robot_frame, planner_local_config, run_episode
 from groupnav.perception.types import Track
-from groupnav.sim.scenario import load_scenario
+from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, load_scenario
 
 
 def short(name="paper-2groups", seconds=6.0):
@@ -229,3 +229,17 @@ def test_compare_pairs_episodes_by_seed_and_names_bad_lines(tmp_path, capsys):
     odd = record(0, 1) | {"metrics": {"collisions": "many"}}
     assert main(["nav", "compare", a, write("e.jsonl", [odd])]) == 2
     assert "e.jsonl, line 1" in capsys.readouterr().err
+
+
+def test_counterfactual_replays_the_respawn_hold_step_for_step():
+    # A walker looping on a short leg 2 m from the robot's start: the robot holds its respawn
+    # until it has driven 4 m away. The walker's first id ends at that respawn, in the episode
+    # and in the robot-free counterfactual alike (a ghost one step off would shift it).
+    scenario = Scenario(name="hold", area=(20.0, 8.0), robot=RobotSpec(start=(1.0, 4.0), goal=(19.0, 4.0)),
+                        duration=12.0, respawn_clearance=4.0,
+                        individuals=(GroupSpec(size=1, start=(2.0, 6.0), goal=(2.0, 7.5)),))
+    trace = run_episode(scenario, 0, NavConfig(planner="direct")).trace
+    first_id = np.flatnonzero(np.isfinite(trace.ped_xy[:, 0, 0]))  # column 0: id 0
+    replayed = np.flatnonzero(np.isfinite(trace.counterfactual_ped_xy[:, 0, 0]))
+    assert first_id[-1] == replayed[-1]
+    assert first_id[-1] * scenario.dt > 3.0  # held well past its arrival (its leg takes about 1.3 s)
