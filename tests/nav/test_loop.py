@@ -101,6 +101,10 @@ def test_nav_table_runs_resumes_and_writes_the_report(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["results"]["tiny"] == first
     report = (tmp_path / "nav.md").read_text()
     assert "## tiny" in report and "| cv (1, 0) |" in report and "collisions ÷" in report
+    scenario.write_text(scenario.read_text().replace("duration = 2.0", "duration = 1.5"))
+    assert main(args) == 0  # another scenario under the same name: run again, not reused
+    assert summary.stat().st_mtime_ns != stamp
+    assert json.loads(capsys.readouterr().out)["results"]["tiny"]["cv"]["fingerprint"] != first["cv"]["fingerprint"]
 
 
 def test_cli_social_overrides_and_their_errors(tmp_path, capsys):

@@ -3,9 +3,10 @@ with means and 95 % confidence intervals."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import traceback
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from joblib import Parallel, delayed, parallel_config
@@ -13,7 +14,7 @@ from tqdm import tqdm
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import mean_ci95
-from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.nav.loop import NavConfig, planner_local_config, run_episode
 from groupnav.sim.scenario import Scenario
 
 # summary key → (per-episode key, transform)
@@ -70,6 +71,16 @@ def _backend(name: str) -> str:
     return name
 
 
+def fingerprint(scenario: Scenario, config: NavConfig) -> str:
+    """A digest of everything an episode is run from but its seed and the code: the scenario
+    and the navigation configuration, the planner's own local planner filled in. Two runs
+    with the same fingerprint differ only if the code does."""
+    local = config.local or planner_local_config(config.planner)
+    text = json.dumps({"scenario": asdict(scenario), "nav": asdict(replace(config, local=local))},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 0, workers: int = 1,
                    out: str | Path | None = None, progress: bool = True, config: NavConfig | None = None,
                    backend: str = "loky") -> dict:
@@ -88,6 +99,7 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
         "planner": planner,
         "episodes": episodes,
         "seed": seed,
+        "fingerprint": fingerprint(scenario, config),
         "failed_episodes": sum(r["status"] != "ok" for r in records),
         "metrics": summarise(records),
     }

@@ -1,8 +1,9 @@
 """``groupnav nav table``: every planner on the paper's scenes, as one markdown report.
 
 Each (scenario, planner) summary is kept in the run folder as ``nav run --out``
-writes it, and reused when it holds the asked number of episodes, so an
-interrupted sweep resumes and the report can be re-rendered without running.
+writes it, and reused when it holds the asked episodes and seed and was run from
+the same scenario and configuration (its fingerprint), so an interrupted sweep
+resumes and the report can be re-rendered without running.
 """
 
 from __future__ import annotations
@@ -10,7 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from groupnav.nav.experiments import run_experiment
+from groupnav.nav.experiments import fingerprint, run_experiment
+from groupnav.nav.loop import NavConfig
 from groupnav.sim.scenario import load_scenario
 
 TABLE_SCENARIOS = ("paper-6groups", "paper-2groups")
@@ -29,7 +31,8 @@ def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, w
         for planner in planners:
             path = out / f"{scenario.name}_{planner}_summary.json"
             summary = json.loads(path.read_text()) if path.is_file() else None
-            if summary is None or summary.get("episodes") != episodes or summary.get("seed", seed) != seed:
+            if (summary is None or summary.get("episodes") != episodes or summary.get("seed") != seed
+                    or summary.get("fingerprint") != fingerprint(scenario, NavConfig(planner=planner))):
                 summary = run_experiment(scenario, planner, episodes, seed, workers, out, progress, backend=backend)
             results.setdefault(scenario.name, {})[planner] = summary
     return results
