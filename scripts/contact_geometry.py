@@ -13,22 +13,17 @@ local planner's to avoid.
 
 from __future__ import annotations
 
-import argparse
-import json
-
 import numpy as np
+from _episodes import episode_parser, episodes, print_report
 
-from groupnav.nav.loop import NavConfig, run_episode
-from groupnav.report import print_json
+from groupnav.eval.navigation import contact_starts, robot_gaps
 from groupnav.sim.scenario import load_scenario
 
 MOVING = 0.05  # m/s: below it the robot's heading (and the bearing) is undefined
 
 
 def contacts(trace) -> list[dict]:
-    gap = np.linalg.norm(trace.ped_xy - trace.robot_xy[:, None], axis=-1) - trace.robot_radius - trace.ped_radius[None]
-    touching = np.nan_to_num(gap, nan=np.inf) < 0
-    starts = touching & ~np.vstack([np.zeros_like(touching[:1]), touching[:-1]])
+    starts = contact_starts(robot_gaps(trace))
     robot_vel = np.gradient(trace.robot_xy, trace.dt, axis=0)
     ped_vel = np.gradient(trace.ped_xy, trace.dt, axis=0)
     rows = []
@@ -66,22 +61,12 @@ def summary(rows: list[dict], episodes: int) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--planner", default="direct")
-    parser.add_argument("--scenario", default="paper-6groups")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--episodes", type=int, default=40)
-    parser.add_argument("--json", action="store_true", help="print the summary and every contact as JSON")
-    args = parser.parse_args()
+    args = episode_parser(__doc__.splitlines()[0], "print the summary and every contact as JSON").parse_args()
     rows = []
-    for seed in range(args.seed, args.seed + args.episodes):
-        result = run_episode(load_scenario(args.scenario), seed, NavConfig(planner=args.planner, counterfactual=False))
+    for seed, result in episodes(load_scenario(args.scenario), args.planner, args.seed, args.episodes):
         rows += [{"seed": seed, **r} for r in contacts(result.trace)]
     out = {"scenario": args.scenario, "planner": args.planner, "summary": summary(rows, args.episodes), "contacts": rows}
-    if args.json:
-        print_json(out)
-    else:
-        print(json.dumps(out["summary"], indent=2))
+    print_report(out, args.json)
 
 
 if __name__ == "__main__":

@@ -14,15 +14,12 @@ the robot: docs/navigation.md).
 
 from __future__ import annotations
 
-import argparse
-import json
 from dataclasses import replace
 
 import numpy as np
+from _episodes import episode_parser, episodes, print_report
 
-from groupnav.eval.navigation import group_spaces
-from groupnav.nav.loop import NavConfig, run_episode
-from groupnav.report import print_json
+from groupnav.eval.navigation import contact_starts, event_starts, group_spaces, robot_gaps
 from groupnav.sim.scenario import load_scenario
 
 
@@ -31,15 +28,11 @@ def events(trace, recent: float) -> list[dict]:
     present = np.isfinite(trace.ped_xy).all(-1)
     born = np.argmax(present, axis=0) * trace.dt  # s, per walker column
     rows = []
-    gap = np.linalg.norm(trace.ped_xy - trace.robot_xy[:, None], axis=-1) - trace.robot_radius - trace.ped_radius[None]
-    touching = np.nan_to_num(gap, nan=np.inf) < 0
-    starts = touching & ~np.vstack([np.zeros_like(touching[:1]), touching[:-1]])
-    for t, j in zip(*np.nonzero(starts)):
+    for t, j in zip(*np.nonzero(contact_starts(robot_gaps(trace)))):
         rows.append({"kind": "contact", "t": float(t * trace.dt), "group": int(trace.ped_group[j]),
                      "age": float(t * trace.dt - born[j]), "respawned": bool(born[j] > 0)})
     gids, inside = group_spaces(trace)
-    entries = inside & ~np.vstack([np.zeros_like(inside[:1]), inside[:-1]])
-    for t, col in zip(*np.nonzero(entries)):
+    for t, col in zip(*np.nonzero(event_starts(inside))):
         members = np.flatnonzero((trace.ped_group == gids[col]) & present[t])
         youngest = members[np.argmax(born[members])]
         rows.append({"kind": "intrusion", "t": float(t * trace.dt), "group": int(gids[col]),
@@ -59,28 +52,19 @@ def summary(rows: list[dict], episodes: int) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--planner", default="direct")
-    parser.add_argument("--scenario", default="paper-6groups")
+    parser = episode_parser(__doc__.splitlines()[0], "print the summary and every event as JSON")
     parser.add_argument("--respawn-clearance", type=float, default=None, metavar="M")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--recent", type=float, default=4.0, metavar="S")
-    parser.add_argument("--json", action="store_true", help="print the summary and every event as JSON")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     if args.respawn_clearance is not None:
         scenario = replace(scenario, respawn_clearance=args.respawn_clearance)
     rows = []
-    for seed in range(args.seed, args.seed + args.episodes):
-        result = run_episode(scenario, seed, NavConfig(planner=args.planner, counterfactual=False))
+    for seed, result in episodes(scenario, args.planner, args.seed, args.episodes):
         rows += [{"seed": seed, **r} for r in events(result.trace, args.recent)]
     out = {"scenario": scenario.name, "respawn_clearance": scenario.respawn_clearance, "planner": args.planner,
            "summary": summary(rows, args.episodes), "events": rows}
-    if args.json:
-        print_json(out)
-    else:
-        print(json.dumps(out["summary"], indent=2))
+    print_report(out, args.json)
 
 
 if __name__ == "__main__":

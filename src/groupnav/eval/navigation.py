@@ -37,12 +37,29 @@ class EpisodeTrace:
     counterfactual_ped_xy: np.ndarray | None = None  # (T', N, 2), the episode without the robot
 
 
-def _events(flags: np.ndarray) -> int:
-    """Number of rising edges (False → True) along axis 0, summed over the other axes."""
+def event_starts(flags: np.ndarray) -> np.ndarray:
+    """True where an event (a run of True along axis 0) begins: at a rising edge, or at the
+    first step if it is already True."""
     flags = np.asarray(flags, bool)
-    start = flags[:1]
-    rises = flags[1:] & ~flags[:-1]
-    return int(start.sum() + rises.sum())
+    return flags & ~np.concatenate([np.zeros_like(flags[:1]), flags[:-1]])
+
+
+def _events(flags: np.ndarray) -> int:
+    """Number of events along axis 0, summed over the other axes."""
+    return int(event_starts(flags).sum())
+
+
+def robot_gaps(trace: EpisodeTrace) -> np.ndarray:
+    """(T, N) gap between the robot and each pedestrian (centre distance minus both radii),
+    NaN while the pedestrian is absent."""
+    centre = np.linalg.norm(trace.ped_xy - trace.robot_xy[:, None, :], axis=-1)
+    return centre - trace.robot_radius - trace.ped_radius[None, :]
+
+
+def contact_starts(gap: np.ndarray) -> np.ndarray:
+    """(T, N) True where a contact (gap < 0) with that pedestrian begins: the collision
+    events of ``episode_metrics``."""
+    return event_starts(np.where(np.isfinite(gap), gap < 0, False))
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -140,8 +157,7 @@ def disturbance(trace: EpisodeTrace) -> dict:
 def episode_metrics(trace: EpisodeTrace) -> dict:
     """All metrics of design.md §8 for one episode."""
     dt = trace.dt
-    centre = np.linalg.norm(trace.ped_xy - trace.robot_xy[:, None, :], axis=-1)  # NaN when absent
-    gap = centre - trace.robot_radius - trace.ped_radius[None, :]
+    gap = robot_gaps(trace)
     nearest = np.where(np.isfinite(gap), gap, np.inf).min(axis=1, initial=np.inf)  # (T,)
     to_goal = np.linalg.norm(trace.robot_xy - trace.goal, axis=1)
     reached = np.flatnonzero(to_goal <= trace.success_radius)
@@ -154,7 +170,7 @@ def episode_metrics(trace: EpisodeTrace) -> dict:
     dist = disturbance(trace)
     return {
         "success": bool(len(reached)),
-        "collisions": _events(np.where(np.isfinite(gap), gap < 0, False)),
+        "collisions": int(contact_starts(gap).sum()),
         "min_gap": float(nearest.min()) if np.isfinite(nearest).any() else None,
         "discomfort_time_frac": float((nearest < DISCOMFORT_GAP).mean()),
         "intimate_time_frac": float((nearest < INTIMATE_GAP).mean()),

@@ -56,9 +56,8 @@ class LocalPlannerConfig:
     # (at least the path's 2 · clearance · scale within reach of a point) behind to
     # people_arc_after ahead of the arc length the robot covers by then going to the speed
     # cap at people_accel. The caps in people_speeds are tried in order (with every path
-    # scale), the first with a free path wins and caps the robot's speed; then the same
-    # over each shorter horizon in people_fallback_horizons; with none, the plain scan
-    # decides and the speed is capped at people_fallback_speed.
+    # scale), the first with a free path wins and caps the robot's speed; with none, the
+    # plain scan decides and the speed is capped at people_fallback_speed.
     predict_people: bool = False
     people_min_speed: float = 0.3  # m/s; slower people stay in the scan as they are
     people_horizon: float = 2.0  # s
@@ -67,7 +66,6 @@ class LocalPlannerConfig:
     people_arc_before: float = 0.9  # m, about a path's length within clearance of a disc it crosses
     people_arc_after: float = 0.5  # m
     people_speeds: tuple[float, ...] = (1.0, 0.6, 0.3)  # m/s
-    people_fallback_horizons: tuple[float, ...] = ()  # s, shorter horizons to try before the fallback
     people_fallback_speed: float = 0.3  # m/s
     people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
 
@@ -134,11 +132,10 @@ class LocalPlanner:
         return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
 
     def _plan_timed(self, still, pos, vel, goal_dir, crop, candidates) -> LocalPlan | None:
-        """The first free path over the horizons, speed caps and scales, in that order of
-        loops; the grid lookups of one scale serve every cap and horizon."""
+        """The first free path over the speed caps and scales, in that order of loops; the
+        grid lookups of one scale serve every cap."""
         c = self.config
-        horizons = (c.people_horizon, *c.people_fallback_horizons)
-        points, times = self._predicted_people(pos, vel, max(horizons))
+        points, times = self._predicted_people(pos, vel, c.people_horizon)
         dist = np.hypot(points[:, 0], points[:, 1])
         # A path comes within the clearance of a point at distance d only from arc d − clearance
         # on (less the grid's rounding, under 0.11 m): a point beyond every window's reach
@@ -146,19 +143,17 @@ class LocalPlanner:
         covered = np.stack([self._covered(times, cap) for cap in c.people_speeds])  # (caps, points)
         latest = covered.max(axis=0) + c.people_arc_after
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
-        points, times, covered = points[useful], times[useful], covered[:, useful]
+        points, covered = points[useful], covered[:, useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
         contacts: dict[float, tuple] = {}
-        for horizon in horizons:
-            for cap, covered_at_cap in zip(c.people_speeds, covered):
-                within = np.where(times <= horizon + 1e-9, covered_at_cap, np.nan)  # NaN: ignored
-                for scale in c.scales:
-                    if scale not in contacts:
-                        contacts[scale] = self._contacts(np.concatenate([still, points]), len(points), crop, scale,
-                                                         candidates, furthest)
-                    plan = self._choose(contacts[scale], within, goal_dir, crop, scale, candidates)
-                    if plan is not None:
-                        return replace(plan, speed_cap=cap)
+        for cap, covered_at_cap in zip(c.people_speeds, covered):
+            for scale in c.scales:
+                if scale not in contacts:
+                    contacts[scale] = self._contacts(np.concatenate([still, points]), len(points), crop, scale,
+                                                     candidates, furthest)
+                plan = self._choose(contacts[scale], covered_at_cap, goal_dir, crop, scale, candidates)
+                if plan is not None:
+                    return replace(plan, speed_cap=cap)
         return None
 
     def _plan_static(self, obstacles, goal_dir, goal_dist, candidates) -> LocalPlan:
@@ -228,17 +223,16 @@ class LocalPlanner:
     def _choose(self, contacts, covered, goal_dir, crop, scale, candidates) -> LocalPlan | None:
         """The best path given the ``contacts`` of plain and timed points; a timed point blocks
         where its first contact lies within its window about the arc the robot has
-        ``covered`` (m, NaN: never) by its time; None when no free path scores."""
+        ``covered`` (m) by its time; None when no free path scores."""
         c, lib = self.config, self.library
         rot = self.rotations[candidates]
         counts, (rows, path, arc, k) = contacts
         if len(k):
             unit = scale * c.library.arc_resolution
             before = max(c.people_arc_before, 2 * c.library.clearance * scale)
-            with np.errstate(invalid="ignore"):  # NaN windows compare false: they block nothing
-                lo = np.floor(np.maximum(covered - before, 0.0) / unit)
-                hi = np.minimum(np.ceil((covered + c.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
-                hit = (arc >= lo[k]) & (arc <= hi[k])
+            lo = np.floor(np.maximum(covered - before, 0.0) / unit)
+            hi = np.minimum(np.ceil((covered + c.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
+            hit = (arc >= lo[k]) & (arc <= hi[k])
             if hit.any():  # one timed point blocks
                 counts = counts + c.points_to_block * np.bincount(rows[hit] * lib.num_paths + path[hit],
                                                                   minlength=counts.size).reshape(counts.shape)
