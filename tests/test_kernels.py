@@ -60,3 +60,19 @@ def test_kernels_refuse_shapes_that_do_not_fit():
         kernels.lstm_cell(gates, 0, np.zeros((4, 5), np.float32), 1, np.zeros((4, 5), np.float32), 0, 4, False)
     with pytest.raises(ValueError, match="row ranges"):
         kernels.lstm_cell(gates, 0, np.zeros((4, 5), np.float32), 0, np.zeros((4, 6), np.float32), 0, 4, False)
+
+
+@pytest.mark.parametrize("p,d", [(1, 8), (6, 5), (9, 1)])
+def test_pool_net_matches_the_dense_pair_layer(p, d):
+    """Short last blocks of pairs and odd output widths (the kernel pairs its outputs)."""
+    rng = np.random.default_rng(p + d)
+    m = 24
+    per_j, a = rng.normal(size=(p, m)).astype(np.float32), rng.normal(size=(2, m)).astype(np.float32)
+    pos, w_out = rng.normal(size=(p, 2)).astype(np.float32), rng.normal(size=(m, d)).astype(np.float32)
+    b_out = rng.normal(size=d).astype(np.float32)
+    proj = pos.astype(np.float64) @ a
+    pre = (per_j + proj)[None, :, :] - proj[:, None, :]  # (i, j, hidden)
+    expected = np.maximum(np.maximum(pre, 0) @ w_out + b_out, 0).max(axis=1)
+    out = np.full((p, d), np.nan, np.float32)
+    kernels.pool_net(per_j.copy(), pos, a, np.ascontiguousarray(w_out.T), b_out, out)
+    np.testing.assert_allclose(out, expected, rtol=1e-5, atol=1e-5)

@@ -5,7 +5,7 @@ where numpy and torch calls cost more in dispatch than in arithmetic. In
 ``predict/fast.py`` an LSTM cell is eight numpy or torch calls on a (4h, P) array
 of a few thousand floats: each call costs a few microseconds of dispatch, more than
 its arithmetic. Here a whole encoder or decoder is one compiled loop, and so is
-pool_net's pair layer; the products stay with BLAS. The sigmoid uses
+pool_net's pair layer (products included); the other products stay with BLAS. The sigmoid uses
 a vectorisable float32 exp (Cephes' ``expf``: range reduction by ln 2, a degree-6
 polynomial, the power of two built in the exponent bits; within 2 ulp of the exact
 exp on the clamped range), which is what lets the compiler run the loop in SIMD.
@@ -158,18 +158,22 @@ if AVAILABLE:
                     state[2 + a, q] = goal[a, q] - pos[a, q]
                     out[t, a, q] = v
 
-    POOL_BLOCK = 4  # agents i per block of pool_net's pair layer: 4 · 31 pairs × 512 floats stay in L2
+    POOL_PAIRS = 4  # pairs (i, j) per block of pool_net's pair layer: 4 × 2 accumulators fit AVX2's registers
 
     @_jit
-    def pool_net(per_j, pos, a, w_out, b_out, buf, out):
+    def pool_net(per_j, pos, a, w_out_t, b_out, out):
         """out[i] ← max_j max(w_out · max(per_j[j] + a·(pos[j] − pos[i]), 0) + b_out, 0):
-        pool_net's pair layer (per_j: each agent's hidden and bias terms, a (2, hidden) the
-        folded position embedding), ReLUs and max over j, by blocks of POOL_BLOCK agents i
-        whose pair activations (``buf``, (POOL_BLOCK · P, hidden)) stay in cache for the product."""
+        pool_net's pair layer (per_j: each agent's hidden and bias terms, overwritten; a
+        (2, hidden) the folded position embedding; w_out_t (out, hidden)), ReLUs and max over
+        j. The P² × hidden × out products are the whole cost, so the loop is blocked for them:
+        the activations of POOL_PAIRS pairs sit in a small scratch and each pass over them
+        accumulates two outputs of all of them, which reads every weight once per block and
+        keeps eight independent sums in flight (BLAS at out = 8 columns does about a third
+        worse, and needs the P² × hidden activations in memory)."""
         p, m = per_j.shape
-        d = w_out.shape[1]
-        if (pos.shape[0] != p or a.shape[1] != m or w_out.shape[0] != m or b_out.shape[0] != d
-                or out.shape[0] != p or out.shape[1] != d or buf.shape[0] < POOL_BLOCK * p or buf.shape[1] != m):
+        d = w_out_t.shape[0]
+        if (pos.shape[0] != p or a.shape[1] != m or w_out_t.shape[1] != m or b_out.shape[0] != d
+                or out.shape[0] != p or out.shape[1] != d):
             raise ValueError("pool_net: array shapes do not fit")
         proj = np.empty((p, m), np.float32)  # a · pos of every agent
         for i in range(p):
@@ -177,24 +181,41 @@ if AVAILABLE:
                 proj[i, k] = a[0, k] * pos[i, 0] + a[1, k] * pos[i, 1]
         for j in range(p):
             per_j[j] += proj[j]
-        for i0 in range(0, p, POOL_BLOCK):
-            rows = min(POOL_BLOCK, p - i0)
-            for bi in range(rows):
-                v = proj[i0 + bi]
-                for j in range(p):
-                    line, u = buf[bi * p + j], per_j[j]
+        x = np.zeros((POOL_PAIRS, m), np.float32)  # rows past a short last block: stale, ignored
+        x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
+        sums = np.empty((2, POOL_PAIRS), np.float32)
+        for i in range(p):
+            v = proj[i]
+            best = out[i]
+            best[:] = f32(0.0)  # the max of ReLU outputs
+            for j0 in range(0, p, POOL_PAIRS):
+                pairs = min(POOL_PAIRS, p - j0)
+                for q in range(pairs):
+                    u, line = per_j[j0 + q], x[q]
                     for k in range(m):
-                        x = u[k] - v[k]
-                        line[k] = x if x > f32(0.0) else f32(0.0)
-            feats = np.dot(buf[: rows * p], w_out)
-            for bi in range(rows):
-                best = out[i0 + bi]
-                best[:] = f32(0.0)  # the max of ReLU outputs
-                for j in range(p):
-                    for k in range(d):
-                        x = feats[bi * p + j, k] + b_out[k]
-                        if x > best[k]:
-                            best[k] = x
+                        t = u[k] - v[k]
+                        line[k] = t if t > f32(0.0) else f32(0.0)
+                for e0 in range(0, d, 2):
+                    e1 = min(e0 + 1, d - 1)  # odd d: the last output twice
+                    w0, w1 = w_out_t[e0], w_out_t[e1]
+                    s0 = s1 = s2 = s3 = t0 = t1 = t2 = t3 = f32(0.0)
+                    for k in range(m):
+                        c0, c1 = w0[k], w1[k]
+                        s0 += x0[k] * c0
+                        s1 += x1[k] * c0
+                        s2 += x2[k] * c0
+                        s3 += x3[k] * c0
+                        t0 += x0[k] * c1
+                        t1 += x1[k] * c1
+                        t2 += x2[k] * c1
+                        t3 += x3[k] * c1
+                    sums[0, 0], sums[0, 1], sums[0, 2], sums[0, 3] = s0, s1, s2, s3
+                    sums[1, 0], sums[1, 1], sums[1, 2], sums[1, 3] = t0, t1, t2, t3
+                    for r, e in ((0, e0), (1, e1)):
+                        for q in range(pairs):
+                            y = sums[r, q] + b_out[e]
+                            if y > best[e]:
+                                best[e] = y
 
     @numba.njit(cache=_CACHE, nogil=True)
     def pair_features(positions, vel, rows, cols, dt, s0, out):

@@ -189,6 +189,7 @@ class _Pool:
         self.a, self.w_h, self.b = _f32((w_pos @ _np(pool.embed.weight)).T, w_h.T,
                                         w_pos @ _np(pool.embed.bias) + _np(pool.hidden.bias))
         self.w_out, self.b_out = _f32(_np(pool.out.weight).T, _np(pool.out.bias))
+        self.w_out_t = np.ascontiguousarray(self.w_out.T)  # (out, hidden) for the compiled kernel
         self._local = threading.local()
 
     def _buffer(self, rows: int, p: int) -> np.ndarray:
@@ -206,8 +207,7 @@ class _Pool:
         per_j += self.b
         if kernels.AVAILABLE and weight is None:
             out = np.empty((p, len(self.b_out)), np.float32)
-            kernels.pool_net(per_j, np.ascontiguousarray(pos), self.a, self.w_out, self.b_out,
-                             self._buffer(kernels.POOL_BLOCK, p), out)
+            kernels.pool_net(per_j, np.ascontiguousarray(pos), self.a, self.w_out_t, self.b_out, out)
             return out
         pos_proj = np.dot(pos, self.a)
         per_j += pos_proj
