@@ -37,7 +37,6 @@ from scipy.special import expit
 from torch import nn
 
 from groupnav import kernels
-from groupnav.predict.batching import displacements
 from groupnav.predict.navigan import MIN_HEADING_STEP, NaviGANGenerator
 from groupnav.predict.sgan import PoolNet, SGANGenerator, TrajectoryEncoder
 from groupnav.threads import one_blas_thread, relu_, sigmoid_, tanh
@@ -338,9 +337,11 @@ class FastGenerator:
         (P, 2) for Navi-GAN models, ``same_group`` (P, P) bool for group pooling."""
         # The networks see positions only through differences: about the scene's centre, in
         # float32, they stay as precise far from the map's origin as near it.
-        origin = obs[:, -1].mean(axis=0)
-        obs32, rel32 = _f32(obs - origin, displacements(obs))
-        rel_t = np.ascontiguousarray(rel32.transpose(1, 2, 0))  # (T, 2, P)
+        # (Cheaper numpy calls than np.mean and batching.displacements: this runs at every plan.)
+        origin = obs[:, -1].sum(axis=0) / len(obs)
+        obs32 = (obs - origin).astype(np.float32)
+        rel_t = np.zeros((obs.shape[1], 2, len(obs)), np.float32)  # (T, 2, P), rel[0] = 0
+        rel_t[1:] = (obs[:, 1:] - obs[:, :-1]).transpose(1, 2, 0)
         with one_blas_thread():
             if self.navigan:
                 if goals is None:
