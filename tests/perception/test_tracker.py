@@ -99,6 +99,26 @@ def test_unseen_track_moves_with_its_seen_companion():
     assert abs(alone.velocity[1]) < 0.05  # without the companion rule it keeps going straight
 
 
+def test_a_passing_walker_is_no_companion():
+    """A walker of another group passing the moment a track is lost, heading 41° off it, is
+    near and heads its way but did not walk with it: the lost track keeps its own velocity."""
+    walker = lambda t: np.array([t, 0.0])
+    passer = lambda t: np.array([2.0, -0.8]) + np.array([0.75, 0.66]) * (t - 2.0)
+
+    def run(window):
+        tr = Tracker(TrackerConfig(companion_window=window, death_misses=30))
+        for k in range(21):
+            tr.update(_dets([walker(k * 0.1), passer(k * 0.1)]), k * 0.1)
+        lost = [t.id for t in tr.tracks() if t.position[1] > -0.4][0]
+        for k in range(21, 27):  # the walker is no longer detected
+            tracks = tr.update(_dets([passer(k * 0.1)]), k * 0.1)
+        return {t.id: t for t in tracks}[lost]
+
+    checked, unchecked = run(1.5), run(0.0)
+    assert abs(checked.velocity[1]) < 0.05 and checked.velocity[0] > 0.9
+    assert unchecked.velocity[1] > 0.4  # without the check it was dragged along
+
+
 def test_histories_are_finite_in_a_crowd_from_the_first_scans():
     # regression: a stamp at a track's birth rounded to just before its first logged sample
     # and interpolated with the NaN before it, which made every prediction of the scene NaN

@@ -56,7 +56,9 @@ class TrackerConfig:
     report_coast: float = 1.0  # s: tracks unseen for longer stay alive but are not reported
     occlusion_margin: float = 0.3  # m: a return this much nearer than the track means "hidden" ...
     occlusion_radius: float = 0.35  # m: ... when it falls within this radius of the track's bearing
-    companion_radius: float | None = 1.5  # m: unseen tracks move with seen ones this close (None: off)
+    companion_radius: float | None = 1.5  # m: unseen tracks move with seen ones this close (None: off) ...
+    companion_window: float = 1.5  # s: ... that kept their offset to it over this long (0: no such check) ...
+    companion_drift: float = 0.5  # m: ... within this much
     merge_distance: float = 0.3  # m: of two confirmed tracks this close, the younger is a duplicate
     history_len: int = 8
     history_step: float = 0.4  # s
@@ -103,9 +105,13 @@ class Tracker:
         """An unseen track takes the mean velocity of the seen tracks walking with it.
 
         People hidden in a group mostly keep moving with the group (Moussaïd
-        2010), so the visible companions — within ``companion_radius`` and
-        heading within 45° — predict the hidden one better than its own last
-        velocity does.
+        2010), so the visible companions — within ``companion_radius``, heading
+        within 45°, and with an offset to the track that changed by at most
+        ``companion_drift`` over the last ``companion_window`` (the logged
+        estimates, the hidden track's predictions included) — predict the hidden
+        one better than its own last velocity does. Without the offset check a
+        walker of another group that happens to pass, heading roughly the same
+        way, drags the hidden track off its person and onto someone else.
         """
         c = self.config
         if c.companion_radius is None or len(self.x) < 2 or self.stamp is None:
@@ -120,6 +126,12 @@ class Tracker:
         sv = np.sqrt((v[:, 2:] ** 2).sum(1))
         cos = (u[:, None, 2:] * v[None, :, 2:]).sum(-1) / np.maximum(su[:, None] * sv[None, :], 1e-9)
         near = (d2 < c.companion_radius**2) & (cos > np.cos(np.pi / 4)) & (sv[None, :] > 0.3)
+        if c.companion_window > 0:
+            then = np.searchsorted(self.log_t, self.log_t[-1] - c.companion_window - 1e-9)
+            log_u, log_v = self.log_p[unseen][:, [then, -1]], self.log_p[seen][:, [then, -1]]
+            offset = log_u[:, None] - log_v[None]  # (U, V, then | now, 2)
+            drift2 = ((offset[:, :, 1] - offset[:, :, 0]) ** 2).sum(-1)  # NaN where either is younger
+            near &= drift2 <= c.companion_drift**2
         has = near.any(axis=1)
         if has.any():
             mean_v = (near[:, :, None] * v[None, :, 2:]).sum(1) / np.maximum(near.sum(1), 1)[:, None]
