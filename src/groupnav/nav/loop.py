@@ -42,10 +42,12 @@ class PlannerSpec:
 
 
 # Ours: the local planner also sees where tracked people walk (LocalPlannerConfig.predict_people),
-# stops when every way crosses someone's, and keeps some speed through small turns where CMU's
-# follower brakes (docs/navigation.md). group-navigan and its ablations drive with it since
-# 2026-12-13 (fewer contacts, 200 paired episodes); direct and group-navigan-paper with CMU's.
-TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback_speed=0.0)
+# creeps at people_fallback_speed (0.3 m/s) when every way crosses someone's, and keeps some
+# speed through small turns where CMU's follower brakes (docs/navigation.md). group-navigan and
+# its ablations drive with it since 2026-12-13 (fewer contacts, 200 paired episodes); direct and
+# group-navigan-paper with CMU's. Creeping instead of stopping since 2026-12-14 (success, two
+# sets of 200 paired episodes).
+TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3)
 
 
 PLANNERS: dict[str, PlannerSpec] = {
