@@ -65,7 +65,8 @@ def test_same_displacements_as_the_torch_generator(model, overrides, n, k):
 
 @pytest.mark.skipif(not WEIGHTS_DIR.is_dir(), reason="shipped weights missing")
 @pytest.mark.parametrize("model,split", SHIPPED)
-def test_shipped_models_predict_the_same_positions(model, split):
+@pytest.mark.parametrize("padded", [True, False])
+def test_shipped_models_predict_the_same_positions(model, split, padded):
     """End to end through ``predict``: same rng, same samples; padding with junk ignored;
     group flags from the classifier when not given."""
     fast = load_predictor(model, split)
@@ -73,7 +74,7 @@ def test_shipped_models_predict_the_same_positions(model, split):
     assert fast.fast is not None and reference.fast is None
     obs, goals, _ = scene(12, seed=1)
     mask = np.ones(12, bool)
-    mask[[3, 7]] = False
+    mask[[3, 7]] = not padded
     obs[~mask] = 1e3
     for k in (1, 20):
         a = fast.predict(obs[None], mask[None], 8, k, goals=goals[None], rng=np.random.default_rng(5))

@@ -418,16 +418,21 @@ class FastGenerator:
         positions, noise drawn from ``generator`` as the torch path draws it."""
         c = self.config
         real = np.asarray(mask[0], bool)
-        scene = obs[0][real]
-        out = np.zeros((num_samples, 1, len(real), c.pred_len, 2))
+        everyone = bool(real.all())  # the robot's case: no padding to index around
+        scene = obs[0] if everyone else obs[0][real]
         if not len(scene):
-            return out
+            return np.zeros((num_samples, 1, len(real), c.pred_len, 2))
         noise = scene_noise(num_samples, len(scene), c.noise_dim, c.noise_type, generator)
-        group_flags = self.uses_groups and same_group is not None  # missing ones: _navigan says so
-        rel = self.displacements(
-            scene, noise,
-            goals=goals[0][real] if self.uses_goals else None,
-            same_group=np.asarray(same_group[0], bool)[np.ix_(real, real)] if group_flags else None,
-        )
-        out[:, 0, real] = scene[:, -1, None, :] + np.cumsum(rel, axis=2)
+        scene_goals = scene_same = None
+        if self.uses_goals:
+            scene_goals = goals[0] if everyone else goals[0][real]
+        if self.uses_groups and same_group is not None:  # missing ones: _navigan says so
+            scene_same = np.asarray(same_group[0], bool)
+            scene_same = scene_same if everyone else scene_same[np.ix_(real, real)]
+        rel = self.displacements(scene, noise, goals=scene_goals, same_group=scene_same)
+        positions = scene[:, -1, None, :] + np.cumsum(rel, axis=2)
+        if everyone:
+            return positions[:, None]
+        out = np.zeros((num_samples, 1, len(real), c.pred_len, 2))
+        out[:, 0, real] = positions
         return out
