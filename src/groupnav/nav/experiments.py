@@ -88,12 +88,13 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
     or all of a Ray cluster's)."""
     config = replace(config or NavConfig(), planner=planner)
     seeds = [seed + k for k in range(episodes)]
-    jobs = (delayed(_episode)(scenario, s, config) for s in seeds)
+    bar = dict(desc=f"{planner} {scenario.name}", total=episodes, disable=not progress)
     if workers == 1:
-        records = [_episode(scenario, s, config) for s in tqdm(seeds, desc=f"{planner} {scenario.name}", disable=not progress)]
+        records = [_episode(scenario, s, config) for s in tqdm(seeds, **bar)]
     else:
+        jobs = (delayed(_episode)(scenario, s, config) for s in seeds)
         with parallel_config(backend=_backend(backend), n_jobs=workers):
-            records = list(Parallel()(jobs))
+            records = list(tqdm(Parallel(return_as="generator")(jobs), **bar))  # in seed order
     summary = {
         "scenario": scenario.name,
         "planner": planner,
