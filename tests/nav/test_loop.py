@@ -120,7 +120,7 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     assert main([*base, "--planner", "cv", "--set", "social.warp=9"]) == 2
     assert "social.goal_reach" in capsys.readouterr().err
     assert main([*base, "--planner", "cv", "--set", "social.num_samples=many"]) == 2
-    assert "expected a int" in capsys.readouterr().err
+    assert "expected an int" in capsys.readouterr().err
     assert main([*base, "--planner", "direct", "--checkpoint", "x.pt"]) == 2
     assert "uses no predictor" in capsys.readouterr().err
     assert main([*base, "--planner", "direct-timed", "--set", "local.people_horizon=1.0"]) == 0

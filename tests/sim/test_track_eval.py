@@ -43,6 +43,20 @@ def test_track_eval_cli_json(capsys):
     assert out["scenario"] == "paper-2groups" and out["seed"] == 0 and out["mota"] > 0.9
 
 
+def test_track_eval_tracker_overrides(capsys):
+    """--set reaches TrackerConfig: seed 9 of paper-6groups without the companions' offset
+    check has the chain of ID switches it was added for."""
+    args = ["sim", "track-eval", "--scenario", "paper-6groups", "--seed", "9", "--json"]
+    assert main(args) == 0
+    checked = json.loads(capsys.readouterr().out)["id_switches"]
+    assert main(args + ["--set", "companion_window=0"]) == 0
+    assert json.loads(capsys.readouterr().out)["id_switches"] > checked
+    assert main(args + ["--set", "companion_window"]) == 2
+    assert "KEY=VALUE with KEY one of" in capsys.readouterr().err
+    assert main(args + ["--set", "birth_hits=two"]) == 2
+    assert "expected an int" in capsys.readouterr().err
+
+
 def test_paper_6groups_tracking_meets_the_target():
     """Regression guard for the acceptance figure (default noise, robot driving through, seed 0)."""
     world = World(load_scenario("paper-6groups"))

@@ -114,7 +114,8 @@ def coerce_value(name: str, raw: str, kind: type):
             return tuple(float(x) for x in raw.split(","))
         return kind(raw)
     except ValueError:
-        expected = "comma-separated numbers" if kind is tuple else f"a {kind.__name__}"
+        article = "an" if kind.__name__[0] in "aeiou" else "a"
+        expected = "comma-separated numbers" if kind is tuple else f"{article} {kind.__name__}"
         raise GroupnavError(f"--set {name}={raw}: expected {expected}") from None
 
 

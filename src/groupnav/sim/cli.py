@@ -9,12 +9,13 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 
 from groupnav.errors import GroupnavError
 from groupnav.perception import DetectorConfig, Perception
+from groupnav.perception.tracker import TrackerConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.lidar import LidarConfig
 from groupnav.sim.robot import drive_to_goal
@@ -134,14 +135,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def tracker_config(overrides: list[str]) -> TrackerConfig:
+    """TrackerConfig with ``--set KEY=VALUE`` overrides of its numeric fields."""
+    from groupnav.predict.training import coerce_value
+
+    known = {f.name: type(f.default) for f in fields(TrackerConfig) if isinstance(f.default, (int, float))}
+    values = {}
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep or key not in known:
+            raise GroupnavError(f"--set {item}: expected KEY=VALUE with KEY one of {', '.join(known)} (TrackerConfig)")
+        values[key] = coerce_value(key, raw, known[key])
+    return replace(TrackerConfig(), **values)
+
+
 def _cmd_track_eval(args: argparse.Namespace) -> int:
     """Tracks from simulated scans while the robot drives straight to its goal; scores against truth."""
+    tracker = tracker_config(args.set)
     scenario = scenario_from_args(args)
     lidar = LidarConfig(noise_std=args.range_noise, legs=args.legs)
     pose_noise = PoseNoise(xy_std=args.pose_xy_std, yaw_std_deg=args.pose_yaw_std_deg)
     world = World(scenario, lidar=lidar, pose_noise=pose_noise)
     detector = DetectorConfig(merge_radius=LEG_MERGE_RADIUS) if args.legs else None
-    result = run_tracking_episode(world, Perception(world.prior_map(), detector), radius=args.radius,
+    result = run_tracking_episode(world, Perception(world.prior_map(), detector, tracker), radius=args.radius,
                                   threshold=args.threshold)
     out = {"scenario": scenario.name, "seed": world.seed, **result}
     if args.json:
@@ -182,5 +198,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--radius", type=float, default=10.0, help="evaluate pedestrians within this range (m)")
     q.add_argument("--threshold", type=float, default=0.5, help="match distance (m)")
     q.add_argument("--details", action="store_true", help="with --json: add misses, false positives, counts")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a numeric TrackerConfig field, e.g. companion_window=0; repeatable")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=_cmd_track_eval)
