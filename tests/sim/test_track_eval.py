@@ -44,13 +44,13 @@ def test_track_eval_cli_json(capsys):
 
 
 def test_track_eval_tracker_overrides(capsys):
-    """--set reaches TrackerConfig: seed 9 of paper-6groups without the companions' offset
-    check has the chain of ID switches it was added for."""
+    """--set reaches TrackerConfig: on seed 9 of paper-6groups the companions' offset check
+    breaks the chain of ID switches it was written for."""
     args = ["sim", "track-eval", "--scenario", "paper-6groups", "--seed", "9", "--json"]
     assert main(args) == 0
-    checked = json.loads(capsys.readouterr().out)["id_switches"]
-    assert main(args + ["--set", "companion_window=0"]) == 0
-    assert json.loads(capsys.readouterr().out)["id_switches"] > checked
+    unchecked = json.loads(capsys.readouterr().out)["id_switches"]
+    assert main(args + ["--set", "companion_window=1.5"]) == 0
+    assert json.loads(capsys.readouterr().out)["id_switches"] < unchecked
     assert main(args + ["--set", "companion_window"]) == 2
     assert "KEY=VALUE with KEY one of" in capsys.readouterr().err
     assert main(args + ["--set", "birth_hits=two"]) == 2

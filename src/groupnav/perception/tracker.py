@@ -57,8 +57,12 @@ class TrackerConfig:
     occlusion_margin: float = 0.3  # m: a return this much nearer than the track means "hidden" ...
     occlusion_radius: float = 0.35  # m: ... when it falls within this radius of the track's bearing
     companion_radius: float | None = 1.5  # m: unseen tracks move with seen ones this close (None: off) ...
-    companion_window: float = 1.5  # s: ... that kept their offset to it over this long (0: no such check) ...
-    companion_drift: float = 0.5  # m: ... within this much
+    # ... and, with companion_window > 0, only with those whose offset to it changed by at most
+    # companion_drift over that long. Off by default: at 1.5 s / 0.5 m it cuts ID switches
+    # (paper-6groups 1.07 -> 0.77 per 100 track-s) but raised group-navigan's group intrusions
+    # on paper-6groups under both local planners (docs/sim.md, "Companions that walked along").
+    companion_window: float = 0.0  # s
+    companion_drift: float = 0.5  # m
     merge_distance: float = 0.3  # m: of two confirmed tracks this close, the younger is a duplicate
     history_len: int = 8
     history_step: float = 0.4  # s
@@ -105,13 +109,13 @@ class Tracker:
         """An unseen track takes the mean velocity of the seen tracks walking with it.
 
         People hidden in a group mostly keep moving with the group (Moussaïd
-        2010), so the visible companions — within ``companion_radius``, heading
-        within 45°, and with an offset to the track that changed by at most
-        ``companion_drift`` over the last ``companion_window`` (the logged
-        estimates, the hidden track's predictions included) — predict the hidden
-        one better than its own last velocity does. Without the offset check a
-        walker of another group that happens to pass, heading roughly the same
-        way, drags the hidden track off its person and onto someone else.
+        2010), so the visible companions — within ``companion_radius`` and heading
+        within 45° — predict the hidden one better than its own last velocity
+        does. A walker of another group who happens to pass, heading roughly the
+        same way, can drag the hidden track off its person; with
+        ``companion_window`` > 0 a companion must also have kept its offset to the
+        track (within ``companion_drift``) over that long (the logged estimates,
+        the hidden track's predictions included).
         """
         c = self.config
         if c.companion_radius is None or len(self.x) < 2 or self.stamp is None:

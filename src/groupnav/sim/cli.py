@@ -199,6 +199,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--threshold", type=float, default=0.5, help="match distance (m)")
     q.add_argument("--details", action="store_true", help="with --json: add misses, false positives, counts")
     q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a numeric TrackerConfig field, e.g. companion_window=0; repeatable")
+                   help="override a numeric TrackerConfig field, e.g. companion_window=1.5; repeatable")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=_cmd_track_eval)
