@@ -4,7 +4,8 @@ one-scene inference latency, reference torch path against the fast path, for 1 +
 
 Latency is the median of the full ``Predictor.predict`` call (numpy in, numpy out),
 the two paths timed alternately in the same loop so that a change of machine load
-hits both; the speedup is the ratio of the medians. For group-navigan the call
+hits both; the speedup is the ratio of the medians. ``fast_alone_ms`` times the fast
+path in a loop of its own afterwards (warm caches). For group-navigan the call
 includes the group mask: the reference path computes it with the batched classifier
 (``detect_groups``), the fast path with ``groupnav.groups.fast``. The scenes are
 walkers in a 20 m × 20 m square, half in pairs or triples (``bench.groups``); for
@@ -47,13 +48,16 @@ def _timed(fn) -> tuple[float, float]:
 
 
 def _compare(reference, fast, repeats: int) -> dict:
-    """Medians (ms) of the two calls timed alternately, and their ratio."""
+    """Medians (ms) of the two calls timed alternately, and their ratio; then the fast call
+    in a loop of its own (warm caches: the torch call between evicts them)."""
     reference(), fast()
     times = np.array([[_timed(reference), _timed(fast)] for _ in range(repeats)])  # (R, path, wall|cpu)
     med = 1e3 * np.median(times, axis=0)
+    alone = 1e3 * np.median([_timed(fast) for _ in range(repeats)], axis=0)
     return {
         "reference_ms": {"wall": float(med[0, 0]), "cpu": float(med[0, 1])},
         "fast_ms": {"wall": float(med[1, 0]), "cpu": float(med[1, 1])},
+        "fast_alone_ms": {"wall": float(alone[0]), "cpu": float(alone[1])},
         "speedup_wall": float(med[0, 0] / med[1, 0]),
         "speedup_cpu": float(med[0, 1] / med[1, 1]),
     }
