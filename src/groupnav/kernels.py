@@ -168,8 +168,8 @@ if AVAILABLE:
         j. The P² × hidden × out products are the whole cost, so the loop is blocked for them:
         the activations of POOL_PAIRS pairs sit in a small scratch and each pass over them
         accumulates two outputs of all of them, which reads every weight once per block and
-        keeps eight independent sums in flight (BLAS at out = 8 columns does about a third
-        worse, and needs the P² × hidden activations in memory)."""
+        keeps eight independent sums in flight (BLAS, at 8 output columns, is slower here and
+        needs the activations of many pairs in memory)."""
         p, m = per_j.shape
         d = w_out_t.shape[0]
         if (pos.shape[0] != p or a.shape[1] != m or w_out_t.shape[1] != m or b_out.shape[0] != d
