@@ -8,6 +8,7 @@ from dataclasses import fields, replace
 from pathlib import Path
 
 from groupnav.errors import GroupnavError
+from groupnav.overrides import parse_overrides
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
 from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, planner_local_config, run_episode
@@ -27,20 +28,16 @@ def _fmt(m: dict) -> str:
 def _nav_config(args: argparse.Namespace) -> NavConfig:
     """NavConfig from --checkpoint and --set social.KEY=VALUE / local.KEY=VALUE
     (SocialPlannerConfig and LocalPlannerConfig fields)."""
-    from groupnav.predict.training import coerce_value
-
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
-    known = {prefix: {f.name: type(f.default) for f in fields(cls) if f.name != "library"}
-             for prefix, cls in (("social", SocialPlannerConfig), ("local", LocalPlannerConfig))}
+    known = {f"{prefix}.{f.name}": type(f.default) for prefix, cls in (("social", SocialPlannerConfig),
+                                                                      ("local", LocalPlannerConfig))
+             for f in fields(cls) if f.name != "library"}
+    parsed = parse_overrides(args.set, known, "social.KEY=VALUE or local.KEY=VALUE")
     values: dict[str, dict] = {"social": {}, "local": {}}
-    for item in args.set:
-        key, sep, raw = item.partition("=")
+    for key, value in parsed.items():
         prefix, _, name = key.partition(".")
-        if not sep or name not in known.get(prefix, {}):
-            raise GroupnavError(f"--set {item}: expected social.KEY=VALUE or local.KEY=VALUE with KEY one of "
-                                + ", ".join(f"{p}.{k}" for p, names in known.items() for k in names))
-        values[prefix][name] = coerce_value(key, raw, known[prefix][name])
+        values[prefix][name] = value
     if values["local"] and PLANNERS[args.planner].controller is not None:
         raise GroupnavError(f"--set local.*: planner {args.planner!r} commands velocities itself, with no local planner")
     local = replace(planner_local_config(args.planner), **values["local"]) if values["local"] else None

@@ -25,6 +25,7 @@ from tqdm import tqdm
 from groupnav.data.splits import check_split, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
+from groupnav.overrides import coerce_value
 from groupnav.eval.prediction import evaluate_predictor, goals_for
 from groupnav.predict.augment import augment_windows, random_step_goals
 from groupnav.predict.batching import make_batch
@@ -101,22 +102,6 @@ class TrainConfig:
                                 f"<= pred_len ({self.pred_len}), got {self.train_horizon_min} … {self.train_horizon_max}")
         if not 0 < self.scale_min <= self.scale_max:
             raise GroupnavError(f"scales must satisfy 0 < scale_min <= scale_max, got {self.scale_min} … {self.scale_max}")
-
-
-def coerce_value(name: str, raw: str, kind: type):
-    """``raw`` (a ``--set name=raw`` value) as ``kind``, or a clear error naming the override."""
-    try:
-        if kind is bool:
-            if raw.lower() not in ("true", "false", "1", "0"):
-                raise ValueError
-            return raw.lower() in ("true", "1")
-        if kind is tuple:
-            return tuple(float(x) for x in raw.split(","))
-        return kind(raw)
-    except ValueError:
-        article = "an" if kind.__name__[0] in "aeiou" else "a"
-        expected = "comma-separated numbers" if kind is tuple else f"{article} {kind.__name__}"
-        raise GroupnavError(f"--set {name}={raw}: expected {expected}") from None
 
 
 def load_train_config(path: str | os.PathLike | None = None, overrides: list[str] = (), **explicit) -> TrainConfig:

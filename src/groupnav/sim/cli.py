@@ -14,6 +14,7 @@ from dataclasses import fields, replace
 import numpy as np
 
 from groupnav.errors import GroupnavError
+from groupnav.overrides import parse_overrides
 from groupnav.perception import DetectorConfig, Perception
 from groupnav.perception.tracker import TrackerConfig
 from groupnav.report import markdown_table, print_json
@@ -137,15 +138,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def tracker_config(overrides: list[str]) -> TrackerConfig:
     """TrackerConfig with ``--set KEY=VALUE`` overrides of its numeric fields."""
-    from groupnav.predict.training import coerce_value
-
     known = {f.name: type(f.default) for f in fields(TrackerConfig) if isinstance(f.default, (int, float))}
-    values = {}
-    for item in overrides:
-        key, sep, raw = item.partition("=")
-        if not sep or key not in known:
-            raise GroupnavError(f"--set {item}: expected KEY=VALUE with KEY one of {', '.join(known)} (TrackerConfig)")
-        values[key] = coerce_value(key, raw, known[key])
+    values = parse_overrides(overrides, known, "KEY=VALUE", "TrackerConfig")
     return replace(TrackerConfig(), **values)
 
 

@@ -1,0 +1,36 @@
+"""``--set KEY=VALUE`` overrides of dataclass config fields, shared by the CLIs."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+from groupnav.errors import GroupnavError
+
+
+def coerce_value(name: str, raw: str, kind: type):
+    """``raw`` (a ``--set name=raw`` value) as ``kind``, or a clear error naming the override."""
+    try:
+        if kind is bool:
+            if raw.lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            return raw.lower() in ("true", "1")
+        if kind is tuple:
+            return tuple(float(x) for x in raw.split(","))
+        return kind(raw)
+    except ValueError:
+        article = "an" if kind.__name__[0] in "aeiou" else "a"
+        expected = "comma-separated numbers" if kind is tuple else f"{article} {kind.__name__}"
+        raise GroupnavError(f"--set {name}={raw}: expected {expected}") from None
+
+
+def parse_overrides(items: Iterable[str], known: Mapping[str, type], form: str, owner: str = "") -> dict:
+    """``{key: value}`` from ``KEY=VALUE`` items whose keys must be in ``known`` (key → type);
+    ``form`` (e.g. ``"KEY=VALUE"``) and ``owner`` (the config class) word the error."""
+    values = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or key not in known:
+            suffix = f" ({owner})" if owner else ""
+            raise GroupnavError(f"--set {item}: expected {form} with KEY one of {', '.join(known)}{suffix}")
+        values[key] = coerce_value(key, raw, known[key])
+    return values
