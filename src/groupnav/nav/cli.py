@@ -8,10 +8,10 @@ from dataclasses import fields, replace
 from pathlib import Path
 
 from groupnav.errors import GroupnavError
-from groupnav.overrides import parse_overrides
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
 from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, planner_local_config, run_episode
+from groupnav.overrides import parse_overrides
 from groupnav.planning.local import LocalPlannerConfig
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.report import markdown_table, print_json
@@ -33,9 +33,8 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
     known = {f"{prefix}.{f.name}": type(f.default) for prefix, cls in (("social", SocialPlannerConfig),
                                                                       ("local", LocalPlannerConfig))
              for f in fields(cls) if f.name != "library"}
-    parsed = parse_overrides(args.set, known, "social.KEY=VALUE or local.KEY=VALUE")
     values: dict[str, dict] = {"social": {}, "local": {}}
-    for key, value in parsed.items():
+    for key, value in parse_overrides(args.set, known, "social.KEY=VALUE or local.KEY=VALUE").items():
         prefix, _, name = key.partition(".")
         values[prefix][name] = value
     if values["local"] and PLANNERS[args.planner].controller is not None:

@@ -25,8 +25,8 @@ from tqdm import tqdm
 from groupnav.data.splits import check_split, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
-from groupnav.overrides import coerce_value
 from groupnav.eval.prediction import evaluate_predictor, goals_for
+from groupnav.overrides import coerce_value
 from groupnav.predict.augment import augment_windows, random_step_goals
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
