@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from groupnav.errors import GroupnavError
 from groupnav.planning.local import LocalPlan, LocalPlanner, LocalPlannerConfig, build_library
 from groupnav.sim.robot import Robot
 
@@ -172,3 +173,24 @@ def test_heading_slow_range_keeps_speed_through_small_turns():
         speeds[slow] = [planner.follow(plan, np.array([5.0, 1.2]), 0.1).v for _ in range(10)][-1]
     assert speeds[0.0] == 0.0  # CMU's follower brakes to a stop beyond 0.1 rad
     assert speeds[0.5] == pytest.approx(0.6)  # here it slows to 1 − (0.3 − 0.1) / 0.5 of full speed
+
+
+def test_when_every_way_is_crossed_latest_conflict_waits_where_creeping_walks_on():
+    # A corridor 1.6 m wide and someone walking down it toward the robot: every path at
+    # every speed meets him. Creeping goes on at 0.3 m/s; stopping puts the meeting latest.
+    corridor = np.vstack([wall((-1, 0.8), (6, 0.8)), wall((-1, -0.8), (6, -0.8))])
+    person, velocity = np.array([[2.5, 0.0]]), np.array([[-1.0, 0.0]])
+    scan, goal = np.vstack([corridor, body(person[0])]), np.array([6.0, 0.0])
+    caps = {}
+    for fallback in ("creep", "latest-conflict"):
+        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_fallback=fallback))
+        planner.speed = 0.5
+        plan = planner.plan(scan, goal, (person, velocity))
+        assert plan.path is not None
+        caps[fallback] = plan.speed_cap
+    assert caps == {"creep": 0.3, "latest-conflict": 0.0}
+
+
+def test_unknown_people_fallback_is_refused():
+    with pytest.raises(GroupnavError, match="people_fallback must be one of creep, latest-conflict"):
+        LocalPlannerConfig(people_fallback="wait")

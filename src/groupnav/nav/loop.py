@@ -42,12 +42,13 @@ class PlannerSpec:
 
 
 # Ours: the local planner also sees where tracked people walk (LocalPlannerConfig.predict_people),
-# creeps at people_fallback_speed (0.3 m/s) when every way crosses someone's, and keeps some
-# speed through small turns where CMU's follower brakes (docs/navigation.md). group-navigan and
-# its ablations drive with it since 2026-12-13 (fewer contacts, 200 paired episodes); direct and
-# group-navigan-paper with CMU's. Creeping instead of stopping since 2026-12-14 (success, two
-# sets of 200 paired episodes).
-TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3)
+# takes the way whose crossing of someone's comes latest when every way crosses one, and keeps
+# some speed through small turns where CMU's follower brakes (docs/navigation.md). group-navigan
+# and its ablations drive with it since 2026-12-13 (fewer contacts, 200 paired episodes); direct
+# and group-navigan-paper with CMU's. When every way is crossed it first stopped, then crept at
+# 0.3 m/s (2026-12-13: success, two sets of 200 paired episodes); the latest-conflict fallback
+# (2026-12-14) keeps it further from people (200 paired episodes).
+TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="latest-conflict")
 
 
 PLANNERS: dict[str, PlannerSpec] = {

@@ -20,8 +20,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from groupnav.data.windows import ragged_arange
+from groupnav.errors import GroupnavError
 from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_library
 from groupnav.sim.robot import Command
+
+
+PEOPLE_FALLBACKS = ("creep", "latest-conflict")
 
 
 @dataclass(frozen=True)
@@ -56,8 +60,11 @@ class LocalPlannerConfig:
     # (at least the path's 2 · clearance · scale within reach of a point) behind to
     # people_arc_after ahead of the arc length the robot covers by then going to the speed
     # cap at people_accel. The caps in people_speeds are tried in order (with every path
-    # scale), the first with a free path wins and caps the robot's speed; with none, the
-    # plain scan decides and the speed is capped at people_fallback_speed.
+    # scale), the first with a free path wins and caps the robot's speed. With none free,
+    # people_fallback says what to do: "creep" (the plain scan chooses the path, the speed
+    # is capped at people_fallback_speed) or "latest-conflict" (over every cap, stopping
+    # included, scale and path not blocked by the scan: the one whose first crossing of
+    # someone's predicted way comes latest, ties to the better score; see _latest_conflict).
     predict_people: bool = False
     people_min_speed: float = 0.3  # m/s; slower people stay in the scan as they are
     people_horizon: float = 2.0  # s
@@ -66,8 +73,14 @@ class LocalPlannerConfig:
     people_arc_before: float = 0.9  # m, about a path's length within clearance of a disc it crosses
     people_arc_after: float = 0.5  # m
     people_speeds: tuple[float, ...] = (1.0, 0.6, 0.3)  # m/s
-    people_fallback_speed: float = 0.3  # m/s
+    people_fallback: str = "creep"  # or "latest-conflict"
+    people_fallback_speed: float = 0.3  # m/s, for "creep"
     people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
+
+
+    def __post_init__(self) -> None:
+        if self.people_fallback not in PEOPLE_FALLBACKS:
+            raise GroupnavError(f"people_fallback must be one of {', '.join(PEOPLE_FALLBACKS)}, got {self.people_fallback!r}")
 
 
 @dataclass(frozen=True)
@@ -124,37 +137,77 @@ class LocalPlanner:
                 pos, vel = (np.asarray(a, float).reshape(-1, 2)[walking] for a in people)
                 gap = np.hypot(*(obstacles[:, None] - pos[None]).transpose(2, 0, 1)).min(axis=1)
                 still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
-                plan = self._plan_timed(still, pos, vel, goal_dir, crop, candidates)
+                contacts = self._timed_contacts(still, pos, vel, crop, candidates)
+                plan = self._plan_timed(contacts, goal_dir, crop, candidates)
                 if plan is not None:
                     return plan
+                if c.people_fallback == "latest-conflict":
+                    plan = self._latest_conflict(contacts, goal_dir, crop, candidates)
+                    if plan is not None:
+                        return plan
                 return replace(self._plan_static(obstacles, goal_dir, goal_dist, candidates),
                                speed_cap=c.people_fallback_speed)
         return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
 
-    def _plan_timed(self, still, pos, vel, goal_dir, crop, candidates) -> LocalPlan | None:
+    def _plan_timed(self, contacts, goal_dir, crop, candidates) -> LocalPlan | None:
         """The first free path over the speed caps and scales, in that order of loops; the
         grid lookups of one scale serve every cap."""
         c = self.config
+        for cap, covered_at_cap in zip(c.people_speeds, contacts["covered"]):
+            for scale in c.scales:
+                plan = self._choose(contacts[scale], covered_at_cap, goal_dir, crop, scale, candidates)
+                if plan is not None:
+                    return replace(plan, speed_cap=cap)
+        return None
+
+    def _timed_contacts(self, still, pos, vel, crop, candidates) -> dict:
+        """Per scale, ``_contacts`` of the scan without walkers and of the walkers' predicted
+        discs; under "covered" (caps, discs' points) the arc the robot covers by each point's
+        time at each of people_speeds and 0 (stopping), under "times" each point's time (s)."""
+        c = self.config
+        caps = (*c.people_speeds, 0.0)  # stopping covers least: it widens no window's reach
         points, times = self._predicted_people(pos, vel, c.people_horizon)
         dist = np.hypot(points[:, 0], points[:, 1])
         # A path comes within the clearance of a point at distance d only from arc d − clearance
         # on (less the grid's rounding, under 0.11 m): a point beyond every window's reach
         # cannot block.
-        covered = np.stack([self._covered(times, cap) for cap in c.people_speeds])  # (caps, points)
+        covered = np.stack([self._covered(times, cap) for cap in caps])  # (caps, points)
         latest = covered.max(axis=0) + c.people_arc_after
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
-        points, covered = points[useful], covered[:, useful]
+        points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
-        contacts: dict[float, tuple] = {}
-        for cap, covered_at_cap in zip(c.people_speeds, covered):
+        obstacles = np.concatenate([still, points])
+        contacts = {scale: self._contacts(obstacles, len(points), crop, scale, candidates, furthest)
+                    for scale in c.scales}
+        return {**contacts, "covered": covered[:, useful], "times": times[useful]}
+
+    def _latest_conflict(self, contacts, goal_dir, crop, candidates) -> LocalPlan | None:
+        """When every path at every cap crosses someone's predicted way: the cap (stopping
+        included), scale and path, free of the scan, whose first crossing comes latest (ties:
+        the higher score, then the faster cap and the larger scale). Later means more time for
+        the walker to make room and for the next cycle to find a way; creeping along the scan's
+        path instead keeps the robot where a walker from the side is heading. None when the
+        scan blocks every path."""
+        c, lib = self.config, self.library
+        score = self._scores(goal_dir, candidates).ravel()
+        best, best_key = None, None
+        for cap, covered_at_cap in zip((*c.people_speeds, 0.0), contacts["covered"]):
             for scale in c.scales:
-                if scale not in contacts:
-                    contacts[scale] = self._contacts(np.concatenate([still, points]), len(points), crop, scale,
-                                                     candidates, furthest)
-                plan = self._choose(contacts[scale], covered_at_cap, goal_dir, crop, scale, candidates)
-                if plan is not None:
-                    return replace(plan, speed_cap=cap)
-        return None
+                counts, (rows, path, _, k) = contacts[scale]
+                hit = self._timed_hits(contacts[scale], covered_at_cap, crop, scale)
+                first = np.full(counts.size, np.inf)
+                np.minimum.at(first, rows[hit] * lib.num_paths + path[hit], contacts["times"][k[hit]])
+                first[counts.ravel() >= c.points_to_block] = -np.inf  # blocked by the scan
+                flat = np.lexsort((score, first))[-1]
+                key = (first[flat], score[flat])
+                if key[0] > -np.inf and (best_key is None or key > best_key):
+                    best_key = key
+                    best = (cap, scale, *np.unravel_index(flat, counts.shape))
+        if best is None:
+            return None
+        cap, scale, rot_index, path_index = best
+        return replace(self._segment(int(rot_index), int(lib.group[path_index]), crop, scale, candidates, 0),
+                       speed_cap=float(cap))
 
     def _plan_static(self, obstacles, goal_dir, goal_dist, candidates) -> LocalPlan:
         c = self.config
@@ -225,33 +278,48 @@ class LocalPlanner:
         where its first contact lies within its window about the arc the robot has
         ``covered`` (m) by its time; None when no free path scores."""
         c, lib = self.config, self.library
-        rot = self.rotations[candidates]
-        counts, (rows, path, arc, k) = contacts
-        if len(k):
-            unit = scale * c.library.arc_resolution
-            before = max(c.people_arc_before, 2 * c.library.clearance * scale)
-            lo = np.floor(np.maximum(covered - before, 0.0) / unit)
-            hi = np.minimum(np.ceil((covered + c.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
-            hit = (arc >= lo[k]) & (arc <= hi[k])
-            if hit.any():  # one timed point blocks
-                counts = counts + c.points_to_block * np.bincount(rows[hit] * lib.num_paths + path[hit],
-                                                                  minlength=counts.size).reshape(counts.shape)
+        counts, (rows, path, _, _) = contacts
+        hit = self._timed_hits(contacts, covered, crop, scale)
+        if hit.any():  # one timed point blocks
+            counts = counts + c.points_to_block * np.bincount(rows[hit] * lib.num_paths + path[hit],
+                                                              minlength=counts.size).reshape(counts.shape)
         free = counts < c.points_to_block  # (R, 343)
         if not free.any():
             return None
-        end_dir = lib.end_direction[None, :] + rot[:, None]
-        dir_diff = np.rad2deg(np.abs(np.angle(np.exp(1j * (end_dir - goal_dir)))))
-        score = np.clip(1.0 - np.sqrt(np.sqrt(c.dir_weight * dir_diff)), 0.0, None)
-        score = score * self.rotation_weight[candidates][:, None] ** 4 * free
+        score = self._scores(goal_dir, candidates) * free
         group_score = score @ self.group_onehot  # (R, 7)
         best_rot, best_group = np.unravel_index(np.argmax(group_score), group_score.shape)
         if group_score[best_rot, best_group] <= 0:
             return None  # free paths, but none ends within 50° of the goal direction
-        first = lib.paths[lib.group == best_group][0]
+        return self._segment(int(best_rot), int(best_group), crop, scale, candidates, int(free.sum()))
+
+    def _timed_hits(self, contacts, covered, crop, scale) -> np.ndarray:
+        """Which timed contacts lie within their point's window about the arc the robot has
+        ``covered`` (m) by the point's time."""
+        c = self.config
+        _, (_, _, arc, k) = contacts
+        unit = scale * c.library.arc_resolution
+        before = max(c.people_arc_before, 2 * c.library.clearance * scale)
+        lo = np.floor(np.maximum(covered - before, 0.0) / unit)
+        hi = np.minimum(np.ceil((covered + c.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
+        return (arc >= lo[k]) & (arc <= hi[k])
+
+    def _scores(self, goal_dir, candidates) -> np.ndarray:
+        """CMU's score (R, 343) of every path at every candidate rotation, as if all were free."""
+        c, lib = self.config, self.library
+        end_dir = lib.end_direction[None, :] + self.rotations[candidates][:, None]
+        dir_diff = np.rad2deg(np.abs(np.angle(np.exp(1j * (end_dir - goal_dir)))))
+        score = np.clip(1.0 - np.sqrt(np.sqrt(c.dir_weight * dir_diff)), 0.0, None)
+        return score * self.rotation_weight[candidates][:, None] ** 4
+
+    def _segment(self, rot_index, group, crop, scale, candidates, free_paths) -> LocalPlan:
+        """The first segment of ``group`` at candidate rotation ``rot_index``, robot frame."""
+        c, lib = self.config, self.library
+        first = lib.paths[lib.group == group][0]
         seg = first[lib.arc <= min(c.library.segment_length, crop / scale) + 1e-9] * scale
-        ang = rot[best_rot]
+        ang = self.rotations[candidates][rot_index]
         path = seg @ np.array([[math.cos(ang), math.sin(ang)], [-math.sin(ang), math.cos(ang)]])
-        return LocalPlan(path, scale, crop, math.degrees(ang), int(best_group), int(free.sum()))
+        return LocalPlan(path, scale, crop, math.degrees(ang), group, free_paths)
 
     def follow(self, plan: LocalPlan, goal: np.ndarray, dt: float, speed_limit: float | None = None) -> Command:
         """Heading controller on the plan; speed ramps only while the heading is right (within
