@@ -137,36 +137,36 @@ class LocalPlanner:
                 pos, vel = (np.asarray(a, float).reshape(-1, 2)[walking] for a in people)
                 gap = np.hypot(*(obstacles[:, None] - pos[None]).transpose(2, 0, 1)).min(axis=1)
                 still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
-                contacts = self._timed_contacts(still, pos, vel, crop, candidates)
-                plan = self._plan_timed(contacts, goal_dir, crop, candidates)
+                scene = self._timed_scene(still, pos, vel, crop, candidates)
+                plan = self._plan_timed(scene, goal_dir, crop, candidates)
                 if plan is not None:
                     return plan
                 if c.people_fallback == "latest-conflict":
-                    plan = self._latest_conflict(contacts, goal_dir, crop, candidates)
+                    plan = self._latest_conflict(scene, goal_dir, crop, candidates)
                     if plan is not None:
                         return plan
                 return replace(self._plan_static(obstacles, goal_dir, goal_dist, candidates),
                                speed_cap=c.people_fallback_speed)
         return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
 
-    def _plan_timed(self, contacts, goal_dir, crop, candidates) -> LocalPlan | None:
+    def _plan_timed(self, scene: "_TimedScene", goal_dir, crop, candidates) -> LocalPlan | None:
         """The first free path over the speed caps and scales, in that order of loops; the
         grid lookups of one scale serve every cap."""
         c = self.config
-        for cap, covered_at_cap in zip(c.people_speeds, contacts["covered"]):
+        for cap, covered_at_cap in zip(c.people_speeds, scene.covered):
             for scale in c.scales:
-                plan = self._choose(contacts[scale], covered_at_cap, goal_dir, crop, scale, candidates)
+                plan = self._choose(scene.contacts(scale), covered_at_cap, goal_dir, crop, scale, candidates)
                 if plan is not None:
                     return replace(plan, speed_cap=cap)
         return None
 
-    def _timed_contacts(self, still, pos, vel, crop, candidates) -> dict:
-        """Per scale, ``_contacts`` of the scan without walkers and of the walkers' predicted
-        discs; under "covered" (caps, discs' points) the arc the robot covers by each point's
-        time at each of people_speeds and 0 (stopping), under "times" each point's time (s)."""
+    def _timed_scene(self, still, pos, vel, crop, candidates) -> "_TimedScene":
+        """The scan without walkers and the walkers' predicted discs, with the arc the robot
+        covers by each disc point's time at each of people_speeds and 0 (stopping)."""
         c = self.config
         caps = (*c.people_speeds, 0.0)  # stopping covers least: it widens no window's reach
-        points, times = self._predicted_people(pos, vel, c.people_horizon)
+        points, steps = self._predicted_people(pos, vel, c.people_horizon)
+        times = steps * c.people_step
         dist = np.hypot(points[:, 0], points[:, 1])
         # A path comes within the clearance of a point at distance d only from arc d − clearance
         # on (less the grid's rounding, under 0.11 m): a point beyond every window's reach
@@ -176,12 +176,10 @@ class LocalPlanner:
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
-        obstacles = np.concatenate([still, points])
-        contacts = {scale: self._contacts(obstacles, len(points), crop, scale, candidates, furthest)
-                    for scale in c.scales}
-        return {**contacts, "covered": covered[:, useful], "times": times[useful]}
+        return _TimedScene(self, np.concatenate([still, points]), len(points), crop, candidates, furthest,
+                           covered[:, useful], steps[useful])
 
-    def _latest_conflict(self, contacts, goal_dir, crop, candidates) -> LocalPlan | None:
+    def _latest_conflict(self, scene: "_TimedScene", goal_dir, crop, candidates) -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
         included), scale and path, free of the scan, whose first crossing comes latest (ties:
         the higher score, then the faster cap and the larger scale). Later means more time for
@@ -190,17 +188,23 @@ class LocalPlanner:
         scan blocks every path."""
         c, lib = self.config, self.library
         score = self._scores(goal_dir, candidates).ravel()
+        levels = int(scene.steps.max(initial=0)) + 1
         best, best_key = None, None
-        for cap, covered_at_cap in zip((*c.people_speeds, 0.0), contacts["covered"]):
+        for cap, covered_at_cap in zip((*c.people_speeds, 0.0), scene.covered):
             for scale in c.scales:
-                counts, (rows, path, _, k) = contacts[scale]
-                hit = self._timed_hits(contacts[scale], covered_at_cap, crop, scale)
-                first = np.full(counts.size, np.inf)
-                np.minimum.at(first, rows[hit] * lib.num_paths + path[hit], contacts["times"][k[hit]])
-                first[counts.ravel() >= c.points_to_block] = -np.inf  # blocked by the scan
-                flat = np.lexsort((score, first))[-1]
-                key = (first[flat], score[flat])
-                if key[0] > -np.inf and (best_key is None or key > best_key):
+                contacts = scene.contacts(scale)
+                counts = contacts[0]
+                hit = self._timed_hits(contacts, covered_at_cap, crop, scale)
+                # crossed[s, path]: a disc point of time step s crosses the path
+                crossed = np.bincount(scene.crossing_keys(scale)[hit], minlength=levels * counts.size
+                                      ).reshape(levels, counts.size) > 0
+                first = np.where(crossed.any(axis=0), crossed.argmax(axis=0), levels).astype(float)  # in steps
+                first[counts.ravel() >= c.points_to_block] = -1.0  # blocked by the scan
+                latest = first.max()
+                tied = np.where(first == latest, score, -1.0)
+                flat = int(np.flatnonzero(tied == tied.max())[-1])  # exact ties: the last
+                key = (latest, score[flat])
+                if latest >= 0 and (best_key is None or key > best_key):
                     best_key = key
                     best = (cap, scale, *np.unravel_index(flat, counts.shape))
         if best is None:
@@ -224,14 +228,14 @@ class LocalPlanner:
 
     def _predicted_people(self, pos: np.ndarray, vel: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
         """Points of every walker's disc every people_step up to ``horizon`` (centre and six
-        on the rim), and the time (s) of each."""
+        on the rim), and the time step (in people_step) of each."""
         c = self.config
-        times = np.arange(0.0, horizon + 1e-9, c.people_step)  # (S,)
-        centres = pos[:, None] + vel[:, None] * times[None, :, None]  # (K, S, 2)
+        steps = np.arange(int(horizon / c.people_step + 1e-9) + 1)  # (S,)
+        centres = pos[:, None] + vel[:, None] * (steps * c.people_step)[None, :, None]  # (K, S, 2)
         ring = c.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
         offsets = np.concatenate([[0.0], ring])
         disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
-        return disc.reshape(-1, 2), np.broadcast_to(times[None, :, None], disc.shape[:3]).ravel()
+        return disc.reshape(-1, 2), np.broadcast_to(steps[None, :, None], disc.shape[:3]).ravel()
 
     def _covered(self, times: np.ndarray, cap: float) -> np.ndarray:
         """Arc length (m) the robot covers by ``times`` going from its present (commanded)
@@ -348,3 +352,36 @@ class LocalPlanner:
             target = top * max(0.0, 1.0 - excess / c.heading_slow_range)
             self.speed = float(np.clip(target, self.speed - c.accel * dt, self.speed + c.accel * dt))
         return Command(self.speed, omega)
+
+
+@dataclass
+class _TimedScene:
+    """One cycle's obstacles for time-aware blocking: the scan without walkers, then the
+    ``timed`` disc points; ``covered`` (caps, points) and ``steps`` (points,) as
+    ``LocalPlanner._timed_scene`` says. The grid lookups of a scale are made when first
+    asked for (most cycles find a free path at the first scale)."""
+
+    planner: LocalPlanner
+    obstacles: np.ndarray
+    timed: int
+    crop: float
+    candidates: np.ndarray
+    furthest: float
+    covered: np.ndarray
+    steps: np.ndarray
+    _by_scale: dict = field(default_factory=dict)
+    _keys: dict = field(default_factory=dict)
+
+    def contacts(self, scale: float) -> tuple:
+        if scale not in self._by_scale:
+            self._by_scale[scale] = self.planner._contacts(self.obstacles, self.timed, self.crop, scale,
+                                                           self.candidates, self.furthest)
+        return self._by_scale[scale]
+
+    def crossing_keys(self, scale: float) -> np.ndarray:
+        """Per timed contact of ``scale``: step · (R · 343) + rotation · 343 + path, so that
+        one bincount gives which paths each time step's discs cross."""
+        if scale not in self._keys:
+            counts, (rows, path, _, k) = self.contacts(scale)
+            self._keys[scale] = self.steps[k] * counts.size + rows * self.planner.library.num_paths + path
+        return self._keys[scale]
