@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 from _episodes import episode_parser, print_report
 
-from groupnav.eval.navigation import disturbance
+from groupnav.eval.navigation import counterfactual_deviation, disturbance
 from groupnav.nav.loop import NavConfig, planner_local_config, run_episode
 from groupnav.sim.scenario import load_scenario
 
@@ -27,11 +27,8 @@ from groupnav.sim.scenario import load_scenario
 def walker_deviation(trace) -> tuple[np.ndarray, np.ndarray]:
     """Each compared walker's mean deviation from its counterfactual (m) and its closest
     centre distance to the robot (m), the walkers ``disturbance`` averages over."""
-    steps = min(len(trace.counterfactual_ped_xy), len(trace.ped_xy))
-    real, free = trace.ped_xy[:steps], trace.counterfactual_ped_xy[:steps]
-    both = np.isfinite(real).all(-1) & np.isfinite(free).all(-1)
-    dev = np.where(both, np.linalg.norm(np.nan_to_num(real - free), axis=-1), 0.0)
-    to_robot = np.linalg.norm(np.nan_to_num(real, nan=np.inf) - trace.robot_xy[:steps, None], axis=-1)
+    real, _, both, dev = counterfactual_deviation(trace)
+    to_robot = np.linalg.norm(np.nan_to_num(real, nan=np.inf) - trace.robot_xy[:len(real), None], axis=-1)
     seen = both.sum(0)
     walkers = seen > 0
     closest = np.where(both, to_robot, np.inf).min(axis=0)
@@ -48,6 +45,7 @@ def main() -> None:
     for seed in range(args.seed, args.seed + args.episodes):
         trace = run_episode(scenario, seed, NavConfig(planner=args.planner)).trace
         length = len(trace.robot_xy) * trace.dt
+        # half a step short of the episode's length: the same number of recorded steps
         parked = run_episode(replace(scenario, duration=length - 0.5 * trace.dt), seed,
                              NavConfig(planner="direct", local=parked_local, stop_at_goal=False)).trace
         dev, closest = walker_deviation(trace)

@@ -126,6 +126,16 @@ def group_intrusions(trace: EpisodeTrace) -> tuple[int, float]:
     return _events(inside), float(inside.any(axis=1).mean()) if len(inside) else 0.0
 
 
+def counterfactual_deviation(trace: EpisodeTrace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Positions with the robot and without it over the steps both runs have (T, N, 2 each),
+    where both exist (T, N), and the distance between them there (T, N; 0 elsewhere)."""
+    cf = trace.counterfactual_ped_xy
+    steps = min(len(cf), len(trace.ped_xy))
+    real, free = trace.ped_xy[:steps], cf[:steps]
+    both = np.isfinite(real).all(-1) & np.isfinite(free).all(-1)
+    return real, free, both, np.where(both, np.linalg.norm(np.nan_to_num(real - free), axis=-1), 0.0)
+
+
 def disturbance(trace: EpisodeTrace) -> dict:
     """How far and how much slower or faster pedestrians walked than without the robot.
 
@@ -133,13 +143,9 @@ def disturbance(trace: EpisodeTrace) -> dict:
     mean absolute speed difference, over the steps where both exist; averaged over
     pedestrians. ``None`` without a counterfactual.
     """
-    cf = trace.counterfactual_ped_xy
-    if cf is None:
+    if trace.counterfactual_ped_xy is None:
         return {"position_deviation": None, "speed_change": None}
-    steps = min(len(cf), len(trace.ped_xy))
-    real, free = trace.ped_xy[:steps], cf[:steps]
-    both = np.isfinite(real).all(-1) & np.isfinite(free).all(-1)
-    dev = np.where(both, np.linalg.norm(np.nan_to_num(real - free), axis=-1), 0.0)
+    real, free, both, dev = counterfactual_deviation(trace)
     speed_real = np.linalg.norm(np.diff(real, axis=0), axis=-1) / trace.dt
     speed_free = np.linalg.norm(np.diff(free, axis=0), axis=-1) / trace.dt
     both_v = both[1:] & both[:-1]

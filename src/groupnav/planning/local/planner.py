@@ -77,7 +77,6 @@ class LocalPlannerConfig:
     people_fallback_speed: float = 0.3  # m/s, for "creep"
     people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
 
-
     def __post_init__(self) -> None:
         if self.people_fallback not in PEOPLE_FALLBACKS:
             raise GroupnavError(f"people_fallback must be one of {', '.join(PEOPLE_FALLBACKS)}, got {self.people_fallback!r}")
@@ -138,24 +137,25 @@ class LocalPlanner:
                 gap = np.hypot(*(obstacles[:, None] - pos[None]).transpose(2, 0, 1)).min(axis=1)
                 still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
                 scene = self._timed_scene(still, pos, vel, crop, candidates)
-                plan = self._plan_timed(scene, goal_dir, crop, candidates)
+                plan = self._plan_timed(scene, goal_dir)
                 if plan is not None:
                     return plan
                 if c.people_fallback == "latest-conflict":
-                    plan = self._latest_conflict(scene, goal_dir, crop, candidates)
+                    plan = self._latest_conflict(scene, goal_dir)
                     if plan is not None:
                         return plan
                 return replace(self._plan_static(obstacles, goal_dir, goal_dist, candidates),
                                speed_cap=c.people_fallback_speed)
         return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
 
-    def _plan_timed(self, scene: "_TimedScene", goal_dir, crop, candidates) -> LocalPlan | None:
+    def _plan_timed(self, scene: "_TimedScene", goal_dir) -> LocalPlan | None:
         """The first free path over the speed caps and scales, in that order of loops; the
         grid lookups of one scale serve every cap."""
         c = self.config
-        for cap, covered_at_cap in zip(c.people_speeds, scene.covered):
+        for cap, covered_at_cap in zip(c.people_speeds, scene.covered):  # stopping (the last cap) is not tried
             for scale in c.scales:
-                plan = self._choose(scene.contacts(scale), covered_at_cap, goal_dir, crop, scale, candidates)
+                plan = self._choose(scene.contacts(scale), covered_at_cap, goal_dir, scene.crop, scale,
+                                    scene.candidates)
                 if plan is not None:
                     return replace(plan, speed_cap=cap)
         return None
@@ -177,9 +177,9 @@ class LocalPlanner:
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
         return _TimedScene(self, np.concatenate([still, points]), len(points), crop, candidates, furthest,
-                           covered[:, useful], steps[useful])
+                           caps, covered[:, useful], steps[useful])
 
-    def _latest_conflict(self, scene: "_TimedScene", goal_dir, crop, candidates) -> LocalPlan | None:
+    def _latest_conflict(self, scene: "_TimedScene", goal_dir) -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
         included), scale and path, free of the scan, whose first crossing comes latest (ties:
         the higher score, then the faster cap and the larger scale). Later means more time for
@@ -187,14 +187,14 @@ class LocalPlanner:
         path instead keeps the robot where a walker from the side is heading. None when the
         scan blocks every path."""
         c, lib = self.config, self.library
-        score = self._scores(goal_dir, candidates).ravel()
+        score = self._scores(goal_dir, scene.candidates).ravel()
         levels = int(scene.steps.max(initial=0)) + 1
         best, best_key = None, None
-        for cap, covered_at_cap in zip((*c.people_speeds, 0.0), scene.covered):
+        for cap, covered_at_cap in zip(scene.caps, scene.covered):
             for scale in c.scales:
                 contacts = scene.contacts(scale)
                 counts = contacts[0]
-                hit = self._timed_hits(contacts, covered_at_cap, crop, scale)
+                hit = self._timed_hits(contacts, covered_at_cap, scene.crop, scale)
                 # crossed[s, path]: a disc point of time step s crosses the path
                 crossed = np.bincount(scene.crossing_keys(scale)[hit], minlength=levels * counts.size
                                       ).reshape(levels, counts.size) > 0
@@ -210,8 +210,8 @@ class LocalPlanner:
         if best is None:
             return None
         cap, scale, rot_index, path_index = best
-        return replace(self._segment(int(rot_index), int(lib.group[path_index]), crop, scale, candidates, 0),
-                       speed_cap=float(cap))
+        return replace(self._segment(int(rot_index), int(lib.group[path_index]), scene.crop, scale,
+                                     scene.candidates, 0), speed_cap=float(cap))
 
     def _plan_static(self, obstacles, goal_dir, goal_dist, candidates) -> LocalPlan:
         c = self.config
@@ -357,8 +357,9 @@ class LocalPlanner:
 @dataclass
 class _TimedScene:
     """One cycle's obstacles for time-aware blocking: the scan without walkers, then the
-    ``timed`` disc points; ``covered`` (caps, points) and ``steps`` (points,) as
-    ``LocalPlanner._timed_scene`` says. The grid lookups of a scale are made when first
+    ``timed`` disc points; ``covered`` (caps, points), the arc covered at each of ``caps``
+    (people_speeds, then 0: stopping) by each point's time, and ``steps`` (points,) its
+    time in people_step. The grid lookups of a scale are made when first
     asked for (most cycles find a free path at the first scale)."""
 
     planner: LocalPlanner
@@ -367,6 +368,7 @@ class _TimedScene:
     crop: float
     candidates: np.ndarray
     furthest: float
+    caps: tuple[float, ...]
     covered: np.ndarray
     steps: np.ndarray
     _by_scale: dict = field(default_factory=dict)
