@@ -7,7 +7,7 @@ from groupnav.cli import main
 from groupnav.nav.experiments import SUMMARY_KEYS, run_experiment
 import numpy as np
 
-from groupnav.nav.loop import NavConfig, people_in_robot_frame, planner_local_config, run_episode
+from groupnav.nav.loop import NavConfig, group_rows, people_in_robot_frame, planner_local_config, run_episode
 from groupnav.perception.types import Track
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, load_scenario
 
@@ -107,6 +107,19 @@ def test_nav_table_runs_resumes_and_writes_the_report(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["results"]["tiny"]["cv"]["fingerprint"] != first["cv"]["fingerprint"]
 
 
+def test_fingerprint_holds_what_differs_from_the_defaults():
+    from groupnav.nav.experiments import fingerprint
+    from groupnav.planning.local import LocalPlannerConfig
+
+    scenario = load_scenario("paper-2groups")
+    direct = fingerprint(scenario, NavConfig(planner="direct"))
+    # spelling out a default changes nothing; changing a setting does
+    assert fingerprint(scenario, NavConfig(planner="direct", local=LocalPlannerConfig())) == direct
+    assert fingerprint(scenario, NavConfig(planner="direct", local=LocalPlannerConfig(range=3.0))) != direct
+    assert fingerprint(scenario, NavConfig(planner="direct-timed")) != direct  # its own local planner
+    assert fingerprint(scenario, NavConfig(planner="orca")) != direct
+
+
 def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     scenario = tmp_path / "tiny.toml"
     scenario.write_text(
@@ -153,6 +166,16 @@ def test_people_in_robot_frame():
     np.testing.assert_allclose(pos, [[0.0, -1.0]], atol=1e-12)  # on its right
     np.testing.assert_allclose(vel, [[0.0, -1.0]], atol=1e-12)  # walking to its right
     assert people_in_robot_frame([], np.zeros(3))[0].shape == (0, 2)
+
+
+def test_group_pairs_become_rows_of_the_tracks_still_tracked():
+    from groupnav.planning.social import Waypoint
+
+    tracks = [Track(i, 0.0, np.zeros(2), np.zeros(2), np.eye(2), np.zeros((8, 2)), 8, 3.2, 0) for i in (7, 3, 5)]
+    plan = Waypoint(np.zeros(2), "predictor", group_pairs=np.array([[3, 5], [5, 9], [7, 3]]))
+    assert group_rows(plan, tracks).tolist() == [[1, 2], [0, 1]]  # track 9 is gone: its pair too
+    assert group_rows(plan, []).shape == (0, 2)
+    assert group_rows(Waypoint(np.zeros(2), "goal"), tracks) is None
 
 
 def test_parallel_backends_give_the_same_episodes():

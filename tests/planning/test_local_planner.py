@@ -1,6 +1,7 @@
 """The local planner on its own: static obstacles, a narrow gap, a dead end, a goal behind."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,9 +18,10 @@ def wall(a, b, spacing=0.05):
 
 
 def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=None, config=LocalPlannerConfig(),
-          people=None):
+          people=None, groups=None):
     """Closed loop: world points → robot frame → plan → follow → unicycle. Returns the poses.
-    ``people(t)``: (positions, velocities) of walkers, world frame, for ``predict_people``."""
+    ``people(t)``: (positions, velocities) of walkers, world frame, for ``predict_people``;
+    ``groups`` (P, 2) pairs of them in one group."""
     planner = LocalPlanner(config)
     robot = Robot(*start)
     poses = [robot.pose.copy()]
@@ -35,7 +37,7 @@ def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=N
         if people is not None:
             pos, vel = people(k * dt)
             seen = ((pos - [x, y]) @ to_robot, vel @ to_robot)
-        plan = planner.plan(local, goal_local, seen)
+        plan = planner.plan(local, goal_local, seen, groups)
         robot.step(planner.follow(plan, goal_local, dt), dt)
         poses.append(robot.pose.copy())
         if np.hypot(*(np.asarray(goal) - robot.pose[:2])) < 0.2:
@@ -194,3 +196,63 @@ def test_when_every_way_is_crossed_latest_conflict_waits_where_creeping_walks_on
 def test_unknown_people_fallback_is_refused():
     with pytest.raises(GroupnavError, match="people_fallback must be one of creep, latest-conflict"):
         LocalPlannerConfig(people_fallback="wait")
+
+
+TIME_AWARE = LocalPlannerConfig(predict_people=True, people_fallback="latest-conflict", heading_slow_range=0.3)
+
+
+@pytest.mark.parametrize("half_gap", [0.9, 1.1])
+def test_group_space_keeps_the_robot_from_passing_between_two_walking_together(half_gap):
+    # Two walk abreast toward the robot, 1.8–2.2 m apart: room enough to pass between them.
+    def people(t):
+        x = 5.0 - 0.8 * t
+        return np.array([[x, half_gap], [x, -half_gap]]), np.array([[-0.8, 0.0], [-0.8, 0.0]])
+
+    def scan(t):
+        return np.vstack([body(p) for p in people(t)[0]])
+
+    between = {}
+    for group_space in (False, True):
+        config = replace(TIME_AWARE, group_space=group_space)
+        poses = drive(np.zeros((0, 2)), goal=(9.0, 0.0), moving=scan, seconds=30, config=config, people=people,
+                      groups=np.array([[0, 1]]))
+        assert np.hypot(*(poses[-1, :2] - [9, 0])) < 0.2
+        times = np.arange(len(poses)) * 0.1
+        walkers_x = np.array([people(t)[0][0, 0] for t in times])
+        # the robot's centre on the segment between them, inflated by a walker's radius
+        between[group_space] = int(((np.abs(poses[:, 0] - walkers_x) <= 0.3) & (np.abs(poses[:, 1]) <= half_gap)).sum())
+    assert between[False] > 0 and between[True] == 0
+
+
+def test_group_space_pairs_must_name_rows_of_the_people():
+    planner = LocalPlanner(replace(TIME_AWARE, group_space=True))
+    people = (np.array([[2.0, 0.5], [2.0, -0.5]]), np.zeros((2, 2)))
+    with pytest.raises(GroupnavError, match="pairs of rows of the 2 people"):
+        planner.plan(np.zeros((0, 2)), np.array([5.0, 0.0]), people, np.array([[0, 2]]))
+
+
+def test_group_space_leaves_out_pairs_further_apart_than_the_max_gap():
+    # two standing 2 m and 3 m apart across the way: the first pair walls it off, the second
+    # (beyond group_space_max_gap = 2.5 m) is left to the scan alone
+    goal = np.array([5.0, 0.0])
+    for half, walled in ((1.0, True), (1.5, False)):
+        pos = np.array([[2.0, half], [2.0, -half]])
+        scan = np.vstack([body(p) for p in pos])
+        plans = [LocalPlanner(replace(TIME_AWARE, group_space=True)).plan(scan, goal, (pos, np.zeros((2, 2))), pairs)
+                 for pairs in (np.array([[0, 1]]), None)]
+        assert ((plans[0].rotation_deg, plans[0].group) != (plans[1].rotation_deg, plans[1].group)) == walled
+        assert plans[1].rotation_deg == 0 and plans[1].group == 3  # without group space: between them
+
+
+def test_people_min_score_slows_behind_a_crossing_walker_instead_of_turning_his_way():
+    # 2 m ahead and 2 m to the right, crossing to the left at 1 m/s: at full speed the best
+    # free way turns left, where he walks; a slower cap keeps the robot on its way behind him.
+    person, velocity, goal = np.array([[2.0, -2.0]]), np.array([[0.0, 1.0]]), np.array([6.0, 0.0])
+    plans = {}
+    for min_score in (0.0, 0.8):
+        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=min_score))
+        planner.speed = 1.0
+        plans[min_score] = planner.plan(body(person[0]), goal, (person, velocity))
+    turned, kept = plans[0.0], plans[0.8]
+    assert turned.speed_cap == 1.0 and turned.path[-1, 1] > 0.2
+    assert kept.speed_cap < 1.0 and abs(kept.path[-1, 1]) < 0.1 and kept.score > 4 * turned.score

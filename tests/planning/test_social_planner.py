@@ -75,6 +75,7 @@ def test_follows_a_group_walking_toward_the_goal():
     assert wp.position[0] < 3.5 - 0.5  # and kept behind it
     assert 0.8 < wp.speed_limit < 1.6  # the group's pace (0.8 m/s) plus the gap to its slot closing
     assert wp.same_group[0, 1:].all() and wp.same_group[1:, 0].all()  # the robot joined the group
+    assert wp.group_pairs.tolist() == [[1, 2]]  # the pedestrians' pairs, by track id, without the robot
     nobody = planner.plan(0.0, robot_history(speed=0.8), [track(3, (3.5, 1.2), (-0.8, 0.0))], np.array([15.0, 0.0]))
     assert nobody.source == "predictor" and nobody.speed_limit is None and nobody.followed_ids is None
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import traceback
-from dataclasses import asdict, replace
+from dataclasses import MISSING, asdict, fields, is_dataclass, replace
 from pathlib import Path
 
 from joblib import Parallel, delayed, parallel_config
@@ -71,12 +71,29 @@ def _backend(name: str) -> str:
     return name
 
 
+def _changed(config) -> dict:
+    """The fields of a dataclass that differ from their defaults (nested dataclasses likewise),
+    so that a field added later, at its default, leaves the digests of earlier runs as they were."""
+    out = {}
+    for f in fields(config):
+        value = getattr(config, f.name)
+        default = f.default if f.default is not MISSING else (
+            f.default_factory() if f.default_factory is not MISSING else MISSING)
+        if is_dataclass(value) and not isinstance(value, type):
+            nested = _changed(value)
+            if nested or default is MISSING or default is None:
+                out[f.name] = nested
+        elif default is MISSING or value != default:
+            out[f.name] = asdict(value) if is_dataclass(value) else value
+    return out
+
+
 def fingerprint(scenario: Scenario, config: NavConfig) -> str:
     """A digest of everything an episode is run from but its seed and the code: the scenario
-    and the navigation configuration, the planner's own local planner filled in. Two runs
-    with the same fingerprint differ only if the code does."""
+    and the navigation configuration (what differs from the defaults), the planner's own local
+    planner filled in. Two runs with the same fingerprint differ only if the code does."""
     local = config.local or planner_local_config(config.planner)
-    text = json.dumps({"scenario": asdict(scenario), "nav": asdict(replace(config, local=local))},
+    text = json.dumps({"scenario": asdict(scenario), "nav": _changed(replace(config, local=local))},
                       sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

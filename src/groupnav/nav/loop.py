@@ -47,8 +47,12 @@ class PlannerSpec:
 # and its ablations drive with it since 2026-12-13 (fewer contacts, 200 paired episodes); direct
 # and group-navigan-paper with CMU's. When every way is crossed it first stopped, then crept at
 # 0.3 m/s (2026-12-13: success, two sets of 200 paired episodes); the latest-conflict fallback
-# (2026-12-14) keeps it further from people (200 paired episodes).
-TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="latest-conflict")
+# (2026-12-14) keeps it further from people (200 paired episodes). Since 2026-12-16 it also keeps
+# out of the space between members of a group (the social planner's groups) and slows behind a
+# crossing walker rather than turning to walk ahead of him (fewer group intrusions, a shorter
+# path; 200 paired episodes, docs/results/ablations.md).
+TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="latest-conflict",
+                                      group_space=True, people_min_score=0.8)
 
 
 PLANNERS: dict[str, PlannerSpec] = {
@@ -146,6 +150,17 @@ def people_in_robot_frame(tracks: list[Track], pose: np.ndarray) -> tuple[np.nda
         return np.zeros((0, 2)), np.zeros((0, 2))
     return (_to_robot(np.array([t.position for t in tracks], float), pose),
             _rotate_to_robot(np.array([t.velocity for t in tracks], float), pose[2]))
+
+
+def group_rows(plan: Waypoint | None, tracks: list[Track]) -> np.ndarray | None:
+    """The social planner's same-group pairs (``Waypoint.group_pairs``) as rows of ``tracks``
+    (P, 2), pairs with a track no longer tracked left out; None without groups."""
+    if plan is None or plan.group_pairs is None:
+        return None
+    if not tracks:
+        return np.zeros((0, 2), int)
+    match = np.asarray(plan.group_pairs)[..., None] == np.array([t.id for t in tracks], int)  # (P, 2, K)
+    return match.argmax(axis=-1)[match.any(axis=-1).all(axis=-1)].reshape(-1, 2)
 
 
 def obstacle_points(scan: Scan, social_plan: Waypoint | None, pose: np.ndarray, local: LocalPlanner) -> np.ndarray:
@@ -278,7 +293,8 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
             command = controller.command(world.t, pose, (world.robot.v, world.robot.omega), goal, tracks, scan)
         else:
             plan = local.plan(obstacle_points(scan, social_plan, pose, local), _to_robot(waypoint, pose),
-                              people_in_robot_frame(tracks, pose) if local.config.predict_people else None)
+                              people_in_robot_frame(tracks, pose) if local.config.predict_people else None,
+                              group_rows(social_plan, tracks) if local.config.group_space else None)
             command = local.follow(plan, _to_robot(goal, pose), world.dt,
                                    None if social_plan is None else social_plan.speed_limit)
             local_path = None if plan.path is None else _to_map(plan.path, pose)

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
-from groupnav.data.windows import ragged_arange
 from groupnav.errors import GroupnavError
 from groupnav.perception.types import Track
+from groupnav.planning.geometry import points_along
 from groupnav.predict.base import Predictor, constant_velocity_goal
 from groupnav.predict.navigan import MIN_HEADING_STEP
 
@@ -94,15 +94,7 @@ class Waypoint:
     obstacles: np.ndarray | None = None  # (M, 2) virtual obstacle points for the local planner, map frame
     speed_limit: float | None = None  # m/s for the robot (while following a group)
     followed_ids: np.ndarray | None = None  # track ids of the group followed
-
-
-def points_along(a: np.ndarray, b: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points every ``spacing`` or closer along segments a–b (S, 2), both ends included; with
-    each point's segment index and its fraction of the way from a to b."""
-    n = np.ceil(np.linalg.norm(b - a, axis=1) / spacing).astype(np.int64) + 1
-    seg = np.repeat(np.arange(len(a)), n)
-    w = ragged_arange(n) / np.maximum(n[seg] - 1, 1)
-    return a[seg] + w[:, None] * (b[seg] - a[seg]), seg, w
+    group_pairs: np.ndarray | None = None  # (P, 2) track ids of pedestrians in one group (None: groups not computed)
 
 
 class RobotHistory:
@@ -175,6 +167,10 @@ class SocialPlanner:
         follows = c.follow_groups and goals is not None  # following steers through the predictor's goal
         if uses_groups or follows:
             flags = self.group_flags(obs, goal, None if track_groups is None else np.asarray(track_groups)[keep])
+        pairs = None
+        if flags is not None:
+            i, j = np.nonzero(np.triu(flags[1:, 1:], k=1))  # before the robot joins any group below
+            pairs = np.stack([ids[i], ids[j]], axis=1)
         followed = self.followed_group(obs[0], flags, goal) if follows else None
         if followed is not None:
             members, goals[0, 0], slot = followed
@@ -192,7 +188,7 @@ class SocialPlanner:
         return Waypoint(self._along(path, distance), source, path[1:], ids, scene_paths,
                         flags if uses_groups else None, self.virtual_obstacles(obs[0, :, -1], scene_paths, flags),
                         speed_limit,
-                        None if followed is None else ids[followed[0] - 1])
+                        None if followed is None else ids[followed[0] - 1], pairs)
 
     def followed_group(self, scene: np.ndarray, flags: np.ndarray, goal: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

@@ -21,6 +21,7 @@ import numpy as np
 
 from groupnav.data.windows import ragged_arange
 from groupnav.errors import GroupnavError
+from groupnav.planning.geometry import points_along
 from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_library
 from groupnav.sim.robot import Command
 
@@ -73,9 +74,24 @@ class LocalPlannerConfig:
     people_arc_before: float = 0.9  # m, about a path's length within clearance of a disc it crosses
     people_arc_after: float = 0.5  # m
     people_speeds: tuple[float, ...] = (1.0, 0.6, 0.3)  # m/s
+    # A cap's path is taken only if it scores at least this fraction of the best path with the
+    # walkers' predictions left out (the scan's still points only): the robot slows behind a
+    # crossing walker instead of turning away to walk ahead of him. None reaching it: the
+    # first free path. 0: the first free path always.
+    people_min_score: float = 0.0
     people_fallback: str = "creep"  # or "latest-conflict"
     people_fallback_speed: float = 0.3  # m/s, for "creep"
     people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
+    # Group space (ours): the segments between members of one group (pairs given to plan(),
+    # from the social planner's groups) block too, points every group_space_spacing: where
+    # someone walks, along both members' constant-velocity predictions, timed as their discs;
+    # between two who stand, as scan points. Crossing a group's space means passing between
+    # its members (the group intrusions of design.md §8). Pairs further apart than
+    # group_space_max_gap are left out: walking groups keep closer, and a long segment between
+    # two the classifier joined by mistake would wall off the way (and cost the planner dearly).
+    group_space: bool = False
+    group_space_spacing: float = 0.3  # m; under twice the smallest clearance (0.45 m · 0.75): no path slips through
+    group_space_max_gap: float = 2.5  # m between the two centres (three abreast span about 2 m)
 
     def __post_init__(self) -> None:
         if self.people_fallback not in PEOPLE_FALLBACKS:
@@ -93,6 +109,7 @@ class LocalPlan:
     group: int
     free_paths: int
     speed_cap: float | None = None  # m/s, set by time-aware blocking
+    score: float = 0.0  # CMU's score of the chosen group of paths (0: not scored, as in a fallback)
 
 
 def _thin(points: np.ndarray, voxel: float) -> np.ndarray:
@@ -115,28 +132,34 @@ class LocalPlanner:
         self.rotation_weight = (1.0 + half - np.abs(np.arange(steps) - half)) / (1.0 + half)
         self.group_onehot = np.eye(self.library.group.max() + 1)[self.library.group]  # (343, 7)
         self.speed = 0.0
+        self._score_memo: tuple = (None, None)
 
-    def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None
-             ) -> LocalPlan:
+    def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None,
+             groups: np.ndarray | None = None) -> LocalPlan:
         """``obstacles`` (M, 2) and ``goal`` (2,) in the robot frame (x forward); ``people``
-        (positions (K, 2), velocities (K, 2)), robot frame, for ``predict_people``."""
+        (positions (K, 2), velocities (K, 2)), robot frame, for ``predict_people``; ``groups``
+        (P, 2) rows of ``people`` two by two in one group, for ``group_space``."""
         c = self.config
         goal = np.asarray(goal, float)
         goal_dir = math.atan2(goal[1], goal[0])
         goal_dist = float(np.hypot(*goal))
         obstacles = np.asarray(obstacles, float).reshape(-1, 2)
-        reach = c.range + c.library.clearance * max(c.scales)
-        obstacles = _thin(obstacles[np.hypot(obstacles[:, 0], obstacles[:, 1]) <= reach], c.voxel_size)
         diff = np.angle(np.exp(1j * (self.rotations - goal_dir)))
         candidates = np.flatnonzero(np.abs(diff) <= np.deg2rad(c.max_rotation_from_goal_deg) + 1e-9)
         crop = min(c.range, max(goal_dist, c.min_range))
         if c.predict_people and people is not None:
-            walking = np.hypot(*np.asarray(people[1], float).reshape(-1, 2).T) >= c.people_min_speed
+            pos, vel = (np.asarray(a, float).reshape(-1, 2) for a in people)
+            walking = np.hypot(*vel.T) >= c.people_min_speed
+            pairs = self._pairs(groups, len(pos)) if c.group_space else np.zeros((0, 2), int)
+            pairs = pairs[np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T) <= c.group_space_max_gap]
+            moving = walking[pairs].any(axis=1)
+            standing = pairs[~moving]
+            obstacles = self._near(np.concatenate([
+                obstacles, points_along(pos[standing[:, 0]], pos[standing[:, 1]], c.group_space_spacing)[0]]))
             if walking.any():
-                pos, vel = (np.asarray(a, float).reshape(-1, 2)[walking] for a in people)
-                gap = np.hypot(*(obstacles[:, None] - pos[None]).transpose(2, 0, 1)).min(axis=1)
+                gap = np.hypot(*(obstacles[:, None] - pos[walking][None]).transpose(2, 0, 1)).min(axis=1)
                 still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
-                scene = self._timed_scene(still, pos, vel, crop, candidates)
+                scene = self._timed_scene(still, pos, vel, walking, pairs[moving], crop, candidates)
                 plan = self._plan_timed(scene, goal_dir)
                 if plan is not None:
                     return plan
@@ -146,26 +169,59 @@ class LocalPlanner:
                         return plan
                 return replace(self._plan_static(obstacles, goal_dir, goal_dist, candidates),
                                speed_cap=c.people_fallback_speed)
-        return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
+            return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
+        return self._plan_static(self._near(obstacles), goal_dir, goal_dist, candidates)
+
+    def _near(self, points: np.ndarray) -> np.ndarray:
+        """The points within reach of any path, thinned to one per voxel."""
+        c = self.config
+        reach = c.range + c.library.clearance * max(c.scales)
+        return _thin(points[np.hypot(points[:, 0], points[:, 1]) <= reach], c.voxel_size)
+
+    @staticmethod
+    def _pairs(groups: np.ndarray | None, count: int) -> np.ndarray:
+        if groups is None:
+            return np.zeros((0, 2), int)
+        pairs = np.asarray(groups).reshape(-1, 2)
+        if pairs.size and (not np.issubdtype(pairs.dtype, np.integer) or pairs.min() < 0 or pairs.max() >= count):
+            raise GroupnavError(f"groups: pairs of rows of the {count} people expected, got {pairs.tolist()}")
+        return pairs.astype(int)
 
     def _plan_timed(self, scene: "_TimedScene", goal_dir) -> LocalPlan | None:
         """The first free path over the speed caps and scales, in that order of loops; the
-        grid lookups of one scale serve every cap."""
+        grid lookups of one scale serve every cap. With group space and no path clear of it,
+        the same again clear of the people only: passing between members of a group is
+        better than coming near anyone."""
         c = self.config
-        for cap, covered_at_cap in zip(c.people_speeds, scene.covered):  # stopping (the last cap) is not tried
-            for scale in c.scales:
-                plan = self._choose(scene.contacts(scale), covered_at_cap, goal_dir, scene.crop, scale,
-                                    scene.candidates)
-                if plan is not None:
-                    return replace(plan, speed_cap=cap)
+        first = None
+        for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
+            for cap_index, cap in enumerate(c.people_speeds):  # stopping (the last cap) is not tried
+                for scale in c.scales:
+                    plan = self._choose(scene.contacts(scale), scene.hits(cap_index, scale, upto), goal_dir,
+                                        scene.crop, scale, scene.candidates)
+                    if plan is None:
+                        continue
+                    plan = replace(plan, speed_cap=cap)
+                    if c.people_min_score <= 0 or plan.score >= c.people_min_score * scene.unhindered_score(
+                            scale, goal_dir):
+                        return plan
+                    if first is None:
+                        first = plan
+            if first is not None:
+                return first
         return None
 
-    def _timed_scene(self, still, pos, vel, crop, candidates) -> "_TimedScene":
-        """The scan without walkers and the walkers' predicted discs, with the arc the robot
-        covers by each disc point's time at each of people_speeds and 0 (stopping)."""
+    def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates) -> "_TimedScene":
+        """The scan without walkers, the walkers' predicted discs and the predicted group space
+        between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
+        at each of people_speeds and 0 (stopping)."""
         c = self.config
         caps = (*c.people_speeds, 0.0)  # stopping covers least: it widens no window's reach
-        points, steps = self._predicted_people(pos, vel, c.people_horizon)
+        points, steps = self._predicted_people(pos[walking], vel[walking], c.people_horizon)
+        discs = len(points)
+        if len(pairs):
+            space, space_steps = self._predicted_group_space(pos, vel, pairs)
+            points, steps = np.concatenate([points, space]), np.concatenate([steps, space_steps])
         times = steps * c.people_step
         dist = np.hypot(points[:, 0], points[:, 1])
         # A path comes within the clearance of a point at distance d only from arc d − clearance
@@ -176,8 +232,8 @@ class LocalPlanner:
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
-        return _TimedScene(self, np.concatenate([still, points]), len(points), crop, candidates, furthest,
-                           caps, covered[:, useful], steps[useful])
+        return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
+                           candidates, furthest, caps, covered[:, useful], steps[useful])
 
     def _latest_conflict(self, scene: "_TimedScene", goal_dir) -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
@@ -190,11 +246,11 @@ class LocalPlanner:
         score = self._scores(goal_dir, scene.candidates).ravel()
         levels = int(scene.steps.max(initial=0)) + 1
         best, best_key = None, None
-        for cap, covered_at_cap in zip(scene.caps, scene.covered):
+        for cap_index, cap in enumerate(scene.caps):
             for scale in c.scales:
                 contacts = scene.contacts(scale)
                 counts = contacts[0]
-                hit = self._timed_hits(contacts, covered_at_cap, scene.crop, scale)
+                hit = scene.hits(cap_index, scale, scene.discs)
                 # crossed[s, path]: a disc point of time step s crosses the path
                 crossed = np.bincount(scene.crossing_keys(scale)[hit], minlength=levels * counts.size
                                       ).reshape(levels, counts.size) > 0
@@ -237,6 +293,17 @@ class LocalPlanner:
         disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
         return disc.reshape(-1, 2), np.broadcast_to(steps[None, :, None], disc.shape[:3]).ravel()
 
+    def _predicted_group_space(self, pos: np.ndarray, vel: np.ndarray, pairs: np.ndarray
+                               ) -> tuple[np.ndarray, np.ndarray]:
+        """Points along the segment between the two of each pair every people_step up to
+        people_horizon, both predicted at constant velocity, and the time step of each."""
+        c = self.config
+        steps = np.arange(int(c.people_horizon / c.people_step + 1e-9) + 1)
+        at = pos[:, None] + vel[:, None] * (steps * c.people_step)[None, :, None]  # (K, S, 2)
+        points, seg, _ = points_along(at[pairs[:, 0]].reshape(-1, 2), at[pairs[:, 1]].reshape(-1, 2),
+                                      c.group_space_spacing)
+        return points, np.tile(steps, len(pairs))[seg]
+
     def _covered(self, times: np.ndarray, cap: float) -> np.ndarray:
         """Arc length (m) the robot covers by ``times`` going from its present (commanded)
         speed to ``cap`` at people_accel."""
@@ -248,7 +315,7 @@ class LocalPlanner:
 
     def _evaluate(self, obstacles, goal_dir, crop, scale, candidates) -> LocalPlan | None:
         """The best path free of ``obstacles`` up to ``crop`` (None: none scores)."""
-        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), np.zeros(0), goal_dir, crop,
+        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), None, goal_dir, crop,
                             scale, candidates)
 
     def _contacts(self, obstacles, timed, crop, scale, candidates, furthest=0.0) -> tuple[np.ndarray, tuple]:
@@ -277,14 +344,12 @@ class LocalPlanner:
         return counts.reshape(len(rot), lib.num_paths), (rows[rest], path[rest], arc[rest],
                                                          point[rest] - (len(obstacles) - timed))
 
-    def _choose(self, contacts, covered, goal_dir, crop, scale, candidates) -> LocalPlan | None:
-        """The best path given the ``contacts`` of plain and timed points; a timed point blocks
-        where its first contact lies within its window about the arc the robot has
-        ``covered`` (m) by its time; None when no free path scores."""
+    def _choose(self, contacts, hit, goal_dir, crop, scale, candidates) -> LocalPlan | None:
+        """The best path given the ``contacts`` of plain and timed points, of which the timed
+        ones in ``hit`` (``_timed_hits``; None: none) block; None when no free path scores."""
         c, lib = self.config, self.library
         counts, (rows, path, _, _) = contacts
-        hit = self._timed_hits(contacts, covered, crop, scale)
-        if hit.any():  # one timed point blocks
+        if hit is not None and hit.any():  # one timed point blocks
             counts = counts + c.points_to_block * np.bincount(rows[hit] * lib.num_paths + path[hit],
                                                               minlength=counts.size).reshape(counts.shape)
         free = counts < c.points_to_block  # (R, 343)
@@ -295,7 +360,8 @@ class LocalPlanner:
         best_rot, best_group = np.unravel_index(np.argmax(group_score), group_score.shape)
         if group_score[best_rot, best_group] <= 0:
             return None  # free paths, but none ends within 50° of the goal direction
-        return self._segment(int(best_rot), int(best_group), crop, scale, candidates, int(free.sum()))
+        return replace(self._segment(int(best_rot), int(best_group), crop, scale, candidates, int(free.sum())),
+                       score=float(group_score[best_rot, best_group]))
 
     def _timed_hits(self, contacts, covered, crop, scale) -> np.ndarray:
         """Which timed contacts lie within their point's window about the arc the robot has
@@ -309,12 +375,17 @@ class LocalPlanner:
         return (arc >= lo[k]) & (arc <= hi[k])
 
     def _scores(self, goal_dir, candidates) -> np.ndarray:
-        """CMU's score (R, 343) of every path at every candidate rotation, as if all were free."""
-        c, lib = self.config, self.library
-        end_dir = lib.end_direction[None, :] + self.rotations[candidates][:, None]
-        dir_diff = np.rad2deg(np.abs(np.angle(np.exp(1j * (end_dir - goal_dir)))))
-        score = np.clip(1.0 - np.sqrt(np.sqrt(c.dir_weight * dir_diff)), 0.0, None)
-        return score * self.rotation_weight[candidates][:, None] ** 4
+        """CMU's score (R, 343) of every path at every candidate rotation, as if all were free
+        (read-only: kept for the next call of the same cycle, which asks again for each cap
+        and scale)."""
+        key = (goal_dir, candidates.tobytes())
+        if self._score_memo[0] != key:
+            c, lib = self.config, self.library
+            end_dir = lib.end_direction[None, :] + self.rotations[candidates][:, None]
+            dir_diff = np.rad2deg(np.abs(np.angle(np.exp(1j * (end_dir - goal_dir)))))
+            score = np.clip(1.0 - np.sqrt(np.sqrt(c.dir_weight * dir_diff)), 0.0, None)
+            self._score_memo = (key, score * self.rotation_weight[candidates][:, None] ** 4)
+        return self._score_memo[1]
 
     def _segment(self, rot_index, group, crop, scale, candidates, free_paths) -> LocalPlan:
         """The first segment of ``group`` at candidate rotation ``rot_index``, robot frame."""
@@ -357,14 +428,16 @@ class LocalPlanner:
 @dataclass
 class _TimedScene:
     """One cycle's obstacles for time-aware blocking: the scan without walkers, then the
-    ``timed`` disc points; ``covered`` (caps, points), the arc covered at each of ``caps``
-    (people_speeds, then 0: stopping) by each point's time, and ``steps`` (points,) its
-    time in people_step. The grid lookups of a scale are made when first
-    asked for (most cycles find a free path at the first scale)."""
+    ``timed`` points (the walkers' discs, the first ``discs`` of them, then group space);
+    ``covered`` (caps, points), the arc covered at each of ``caps`` (people_speeds, then 0:
+    stopping) by each point's time, and ``steps`` (points,) its time in people_step. The
+    grid lookups of a scale are made when first asked for (most cycles find a free path at
+    the first scale)."""
 
     planner: LocalPlanner
     obstacles: np.ndarray
     timed: int
+    discs: int
     crop: float
     candidates: np.ndarray
     furthest: float
@@ -373,12 +446,30 @@ class _TimedScene:
     steps: np.ndarray
     _by_scale: dict = field(default_factory=dict)
     _keys: dict = field(default_factory=dict)
+    _unhindered: dict = field(default_factory=dict)
+    _hits: dict = field(default_factory=dict)
 
     def contacts(self, scale: float) -> tuple:
         if scale not in self._by_scale:
             self._by_scale[scale] = self.planner._contacts(self.obstacles, self.timed, self.crop, scale,
                                                            self.candidates, self.furthest)
         return self._by_scale[scale]
+
+    def unhindered_score(self, scale: float, goal_dir: float) -> float:
+        """The best score at ``scale`` with the walkers' predictions left out."""
+        if scale not in self._unhindered:
+            plan = self.planner._choose(self.contacts(scale), None, goal_dir, self.crop, scale, self.candidates)
+            self._unhindered[scale] = 0.0 if plan is None else plan.score
+        return self._unhindered[scale]
+
+    def hits(self, cap_index: int, scale: float, upto: int) -> np.ndarray:
+        """``_timed_hits`` at ``caps[cap_index]`` and ``scale`` of the first ``upto`` timed points,
+        worked out once per cap and scale (every pass and the fallback ask again)."""
+        key = (cap_index, scale)
+        if key not in self._hits:
+            self._hits[key] = self.planner._timed_hits(self.contacts(scale), self.covered[cap_index], self.crop, scale)
+        hit = self._hits[key]
+        return hit if upto >= self.timed else hit & (self.contacts(scale)[1][3] < upto)
 
     def crossing_keys(self, scale: float) -> np.ndarray:
         """Per timed contact of ``scale``: step · (R · 343) + rotation · 343 + path, so that
