@@ -4,28 +4,36 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from typing import Iterator
 
-from groupnav.nav.loop import EpisodeResult, NavConfig, run_episode
+from groupnav.nav.cli import _nav_config
+from groupnav.nav.loop import EpisodeResult, run_episode
 from groupnav.report import print_json
 from groupnav.sim.scenario import Scenario
 
 
 def episode_parser(description: str, json_help: str) -> argparse.ArgumentParser:
-    """--planner, --scenario, --seed, --episodes and --json; a script adds its own."""
+    """--planner, --scenario, --seed, --episodes, --set (as ``nav run``'s) and --json; a script
+    adds its own."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--planner", default="direct")
     parser.add_argument("--scenario", default="paper-6groups")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=40)
+    parser.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|local.KEY=VALUE")
     parser.add_argument("--json", action="store_true", help=json_help)
     return parser
 
 
-def episodes(scenario: Scenario, planner: str, seed: int, count: int) -> Iterator[tuple[int, EpisodeResult]]:
-    """(seed, result) of seeds seed … seed + count − 1, without the counterfactual run."""
+def episodes(scenario: Scenario, planner: str, seed: int, count: int, overrides: list[str] = ()
+             ) -> Iterator[tuple[int, EpisodeResult]]:
+    """(seed, result) of seeds seed … seed + count − 1, without the counterfactual run;
+    ``overrides`` as ``nav run --set``."""
+    config = replace(_nav_config(argparse.Namespace(planner=planner, checkpoint=None, set=list(overrides))),
+                     counterfactual=False)
     for s in range(seed, seed + count):
-        yield s, run_episode(scenario, s, NavConfig(planner=planner, counterfactual=False))
+        yield s, run_episode(scenario, s, config)
 
 
 def print_report(out: dict, as_json: bool) -> None:

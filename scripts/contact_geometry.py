@@ -1,7 +1,7 @@
 """Where and how the robot touches people: the geometry of every contact start.
 
 Usage: python scripts/contact_geometry.py --planner P [--scenario S] [--seed N]
-[--episodes N] [--json]
+[--episodes N] [--set K=V] [--json]
 
 For each contact start (gap < 0, as the collision metric counts them) it records the
 robot's speed, the person's bearing from the robot's heading (0° ahead, +90° on its
@@ -63,7 +63,7 @@ def summary(rows: list[dict], episodes: int) -> dict:
 def main() -> None:
     args = episode_parser(__doc__.splitlines()[0], "print the summary and every contact as JSON").parse_args()
     rows = []
-    for seed, result in episodes(load_scenario(args.scenario), args.planner, args.seed, args.episodes):
+    for seed, result in episodes(load_scenario(args.scenario), args.planner, args.seed, args.episodes, args.set):
         rows += [{"seed": seed, **r} for r in contacts(result.trace)]
     out = {"scenario": args.scenario, "planner": args.planner, "summary": summary(rows, args.episodes), "contacts": rows}
     print_report(out, args.json)

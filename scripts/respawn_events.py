@@ -1,7 +1,7 @@
 """How many contacts and group intrusions involve walkers who had just (re)appeared.
 
 Usage: python scripts/respawn_events.py --planner P [--scenario S]
-[--respawn-clearance M] [--seed N] [--episodes N] [--recent S] [--json]
+[--respawn-clearance M] [--seed N] [--episodes N] [--recent S] [--set K=V] [--json]
 
 A walker who respawns gets a new ground-truth id, so the first step of its column in
 the episode trace is when it appeared. A contact (gap < 0 starts) or a group intrusion
@@ -60,7 +60,7 @@ def main() -> None:
     if args.respawn_clearance is not None:
         scenario = replace(scenario, respawn_clearance=args.respawn_clearance)
     rows = []
-    for seed, result in episodes(scenario, args.planner, args.seed, args.episodes):
+    for seed, result in episodes(scenario, args.planner, args.seed, args.episodes, args.set):
         rows += [{"seed": seed, **r} for r in events(result.trace, args.recent)]
     out = {"scenario": scenario.name, "respawn_clearance": scenario.respawn_clearance, "planner": args.planner,
            "summary": summary(rows, args.episodes), "events": rows}

@@ -6,7 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import traceback
-from dataclasses import MISSING, asdict, fields, is_dataclass, replace
+from dataclasses import asdict, fields, is_dataclass, replace
 from pathlib import Path
 
 from joblib import Parallel, delayed, parallel_config
@@ -72,20 +72,13 @@ def _backend(name: str) -> str:
 
 
 def _changed(config) -> dict:
-    """The fields of a dataclass that differ from their defaults (nested dataclasses likewise),
-    so that a field added later, at its default, leaves the digests of earlier runs as they were."""
-    out = {}
-    for f in fields(config):
-        value = getattr(config, f.name)
-        default = f.default if f.default is not MISSING else (
-            f.default_factory() if f.default_factory is not MISSING else MISSING)
-        if is_dataclass(value) and not isinstance(value, type):
-            nested = _changed(value)
-            if nested or default is MISSING or default is None:
-                out[f.name] = nested
-        elif default is MISSING or value != default:
-            out[f.name] = asdict(value) if is_dataclass(value) else value
-    return out
+    """The fields of a dataclass that differ from its defaults (nested dataclasses likewise, as
+    dicts, empty when all default), so that a field added later, at its default, leaves the
+    digests of earlier runs as they were."""
+    defaults = type(config)()
+    return {f.name: _changed(value) if is_dataclass(value) else value
+            for f in fields(config)
+            if is_dataclass(value := getattr(config, f.name)) or value != getattr(defaults, f.name)}
 
 
 def fingerprint(scenario: Scenario, config: NavConfig) -> str:

@@ -132,7 +132,6 @@ class LocalPlanner:
         self.rotation_weight = (1.0 + half - np.abs(np.arange(steps) - half)) / (1.0 + half)
         self.group_onehot = np.eye(self.library.group.max() + 1)[self.library.group]  # (343, 7)
         self.speed = 0.0
-        self._score_memo: tuple = (None, None)
 
     def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None,
              groups: np.ndarray | None = None) -> LocalPlan:
@@ -147,6 +146,7 @@ class LocalPlanner:
         diff = np.angle(np.exp(1j * (self.rotations - goal_dir)))
         candidates = np.flatnonzero(np.abs(diff) <= np.deg2rad(c.max_rotation_from_goal_deg) + 1e-9)
         crop = min(c.range, max(goal_dist, c.min_range))
+        score = self._scores(goal_dir, candidates)  # one cycle's, for every scale, cap and fallback
         if c.predict_people and people is not None:
             pos, vel = (np.asarray(a, float).reshape(-1, 2) for a in people)
             walking = np.hypot(*vel.T) >= c.people_min_speed
@@ -159,18 +159,18 @@ class LocalPlanner:
             if walking.any():
                 gap = np.hypot(*(obstacles[:, None] - pos[walking][None]).transpose(2, 0, 1)).min(axis=1)
                 still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
-                scene = self._timed_scene(still, pos, vel, walking, pairs[moving], crop, candidates)
-                plan = self._plan_timed(scene, goal_dir)
+                scene = self._timed_scene(still, pos, vel, walking, pairs[moving], crop, candidates, score)
+                plan = self._plan_timed(scene)
                 if plan is not None:
                     return plan
                 if c.people_fallback == "latest-conflict":
-                    plan = self._latest_conflict(scene, goal_dir)
+                    plan = self._latest_conflict(scene)
                     if plan is not None:
                         return plan
-                return replace(self._plan_static(obstacles, goal_dir, goal_dist, candidates),
+                return replace(self._plan_static(obstacles, score, goal_dist, candidates),
                                speed_cap=c.people_fallback_speed)
-            return self._plan_static(obstacles, goal_dir, goal_dist, candidates)
-        return self._plan_static(self._near(obstacles), goal_dir, goal_dist, candidates)
+            return self._plan_static(obstacles, score, goal_dist, candidates)
+        return self._plan_static(self._near(obstacles), score, goal_dist, candidates)
 
     def _near(self, points: np.ndarray) -> np.ndarray:
         """The points within reach of any path, thinned to one per voxel."""
@@ -187,7 +187,7 @@ class LocalPlanner:
             raise GroupnavError(f"groups: pairs of rows of the {count} people expected, got {pairs.tolist()}")
         return pairs.astype(int)
 
-    def _plan_timed(self, scene: "_TimedScene", goal_dir) -> LocalPlan | None:
+    def _plan_timed(self, scene: "_TimedScene") -> LocalPlan | None:
         """The first free path over the speed caps and scales, in that order of loops; the
         grid lookups of one scale serve every cap. With group space and no path clear of it,
         the same again clear of the people only: passing between members of a group is
@@ -197,13 +197,12 @@ class LocalPlanner:
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
             for cap_index, cap in enumerate(c.people_speeds):  # stopping (the last cap) is not tried
                 for scale in c.scales:
-                    plan = self._choose(scene.contacts(scale), scene.hits(cap_index, scale, upto), goal_dir,
+                    plan = self._choose(scene.contacts(scale), scene.hits(cap_index, scale, upto), scene.score,
                                         scene.crop, scale, scene.candidates)
                     if plan is None:
                         continue
                     plan = replace(plan, speed_cap=cap)
-                    if c.people_min_score <= 0 or plan.score >= c.people_min_score * scene.unhindered_score(
-                            scale, goal_dir):
+                    if c.people_min_score <= 0 or plan.score >= c.people_min_score * scene.unhindered_score(scale):
                         return plan
                     if first is None:
                         first = plan
@@ -211,7 +210,7 @@ class LocalPlanner:
                 return first
         return None
 
-    def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates) -> "_TimedScene":
+    def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates, score) -> "_TimedScene":
         """The scan without walkers, the walkers' predicted discs and the predicted group space
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
         at each of people_speeds and 0 (stopping)."""
@@ -233,9 +232,9 @@ class LocalPlanner:
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
         return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
-                           candidates, furthest, caps, covered[:, useful], steps[useful])
+                           candidates, score, furthest, caps, covered[:, useful], steps[useful])
 
-    def _latest_conflict(self, scene: "_TimedScene", goal_dir) -> LocalPlan | None:
+    def _latest_conflict(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
         included), scale and path, free of the scan, whose first crossing comes latest (ties:
         the higher score, then the faster cap and the larger scale). Later means more time for
@@ -243,7 +242,7 @@ class LocalPlanner:
         path instead keeps the robot where a walker from the side is heading. None when the
         scan blocks every path."""
         c, lib = self.config, self.library
-        score = self._scores(goal_dir, scene.candidates).ravel()
+        score = scene.score.ravel()
         levels = int(scene.steps.max(initial=0)) + 1
         best, best_key = None, None
         for cap_index, cap in enumerate(scene.caps):
@@ -269,7 +268,7 @@ class LocalPlanner:
         return replace(self._segment(int(rot_index), int(lib.group[path_index]), scene.crop, scale,
                                      scene.candidates, 0), speed_cap=float(cap))
 
-    def _plan_static(self, obstacles, goal_dir, goal_dist, candidates) -> LocalPlan:
+    def _plan_static(self, obstacles, score, goal_dist, candidates) -> LocalPlan:
         c = self.config
         attempts = [(s, c.range) for s in c.scales]
         r = c.range - c.range_step
@@ -277,7 +276,7 @@ class LocalPlanner:
             attempts.append((c.scales[-1], r))
             r -= c.range_step
         for scale, rng in attempts:
-            plan = self._evaluate(obstacles, goal_dir, min(rng, max(goal_dist, c.min_range)), scale, candidates)
+            plan = self._evaluate(obstacles, score, min(rng, max(goal_dist, c.min_range)), scale, candidates)
             if plan is not None:
                 return plan
         return LocalPlan(None, c.scales[-1], c.min_range, 0.0, -1, 0)
@@ -286,20 +285,24 @@ class LocalPlanner:
         """Points of every walker's disc every people_step up to ``horizon`` (centre and six
         on the rim), and the time step (in people_step) of each."""
         c = self.config
-        steps = np.arange(int(horizon / c.people_step + 1e-9) + 1)  # (S,)
-        centres = pos[:, None] + vel[:, None] * (steps * c.people_step)[None, :, None]  # (K, S, 2)
+        steps, centres = self._constant_velocity(pos, vel, horizon)
         ring = c.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
         offsets = np.concatenate([[0.0], ring])
         disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
         return disc.reshape(-1, 2), np.broadcast_to(steps[None, :, None], disc.shape[:3]).ravel()
+
+    def _constant_velocity(self, pos: np.ndarray, vel: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+        """The time steps (S,) every people_step up to ``horizon`` and where each of ``pos``
+        (K, 2) is then at ``vel`` (K, S, 2)."""
+        steps = np.arange(int(horizon / self.config.people_step + 1e-9) + 1)
+        return steps, pos[:, None] + vel[:, None] * (steps * self.config.people_step)[None, :, None]
 
     def _predicted_group_space(self, pos: np.ndarray, vel: np.ndarray, pairs: np.ndarray
                                ) -> tuple[np.ndarray, np.ndarray]:
         """Points along the segment between the two of each pair every people_step up to
         people_horizon, both predicted at constant velocity, and the time step of each."""
         c = self.config
-        steps = np.arange(int(c.people_horizon / c.people_step + 1e-9) + 1)
-        at = pos[:, None] + vel[:, None] * (steps * c.people_step)[None, :, None]  # (K, S, 2)
+        steps, at = self._constant_velocity(pos, vel, c.people_horizon)
         points, seg, _ = points_along(at[pairs[:, 0]].reshape(-1, 2), at[pairs[:, 1]].reshape(-1, 2),
                                       c.group_space_spacing)
         return points, np.tile(steps, len(pairs))[seg]
@@ -313,9 +316,9 @@ class LocalPlanner:
         return np.where(times <= ramp, (self.speed + speed_then) / 2 * times,
                         (self.speed + cap) / 2 * ramp + cap * (times - ramp))
 
-    def _evaluate(self, obstacles, goal_dir, crop, scale, candidates) -> LocalPlan | None:
+    def _evaluate(self, obstacles, score, crop, scale, candidates) -> LocalPlan | None:
         """The best path free of ``obstacles`` up to ``crop`` (None: none scores)."""
-        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), None, goal_dir, crop,
+        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), None, score, crop,
                             scale, candidates)
 
     def _contacts(self, obstacles, timed, crop, scale, candidates, furthest=0.0) -> tuple[np.ndarray, tuple]:
@@ -344,9 +347,10 @@ class LocalPlanner:
         return counts.reshape(len(rot), lib.num_paths), (rows[rest], path[rest], arc[rest],
                                                          point[rest] - (len(obstacles) - timed))
 
-    def _choose(self, contacts, hit, goal_dir, crop, scale, candidates) -> LocalPlan | None:
+    def _choose(self, contacts, hit, score, crop, scale, candidates) -> LocalPlan | None:
         """The best path given the ``contacts`` of plain and timed points, of which the timed
-        ones in ``hit`` (``_timed_hits``; None: none) block; None when no free path scores."""
+        ones in ``hit`` (``_timed_hits``; None: none) block, and every path's ``score``
+        (``_scores``); None when no free path scores."""
         c, lib = self.config, self.library
         counts, (rows, path, _, _) = contacts
         if hit is not None and hit.any():  # one timed point blocks
@@ -355,7 +359,7 @@ class LocalPlanner:
         free = counts < c.points_to_block  # (R, 343)
         if not free.any():
             return None
-        score = self._scores(goal_dir, candidates) * free
+        score = score * free
         group_score = score @ self.group_onehot  # (R, 7)
         best_rot, best_group = np.unravel_index(np.argmax(group_score), group_score.shape)
         if group_score[best_rot, best_group] <= 0:
@@ -375,17 +379,12 @@ class LocalPlanner:
         return (arc >= lo[k]) & (arc <= hi[k])
 
     def _scores(self, goal_dir, candidates) -> np.ndarray:
-        """CMU's score (R, 343) of every path at every candidate rotation, as if all were free
-        (read-only: kept for the next call of the same cycle, which asks again for each cap
-        and scale)."""
-        key = (goal_dir, candidates.tobytes())
-        if self._score_memo[0] != key:
-            c, lib = self.config, self.library
-            end_dir = lib.end_direction[None, :] + self.rotations[candidates][:, None]
-            dir_diff = np.rad2deg(np.abs(np.angle(np.exp(1j * (end_dir - goal_dir)))))
-            score = np.clip(1.0 - np.sqrt(np.sqrt(c.dir_weight * dir_diff)), 0.0, None)
-            self._score_memo = (key, score * self.rotation_weight[candidates][:, None] ** 4)
-        return self._score_memo[1]
+        """CMU's score (R, 343) of every path at every candidate rotation, as if all were free."""
+        c, lib = self.config, self.library
+        end_dir = lib.end_direction[None, :] + self.rotations[candidates][:, None]
+        dir_diff = np.rad2deg(np.abs(np.angle(np.exp(1j * (end_dir - goal_dir)))))
+        score = np.clip(1.0 - np.sqrt(np.sqrt(c.dir_weight * dir_diff)), 0.0, None)
+        return score * self.rotation_weight[candidates][:, None] ** 4
 
     def _segment(self, rot_index, group, crop, scale, candidates, free_paths) -> LocalPlan:
         """The first segment of ``group`` at candidate rotation ``rot_index``, robot frame."""
@@ -440,6 +439,7 @@ class _TimedScene:
     discs: int
     crop: float
     candidates: np.ndarray
+    score: np.ndarray  # (R, 343) CMU's score of every path, as if free
     furthest: float
     caps: tuple[float, ...]
     covered: np.ndarray
@@ -455,10 +455,10 @@ class _TimedScene:
                                                            self.candidates, self.furthest)
         return self._by_scale[scale]
 
-    def unhindered_score(self, scale: float, goal_dir: float) -> float:
+    def unhindered_score(self, scale: float) -> float:
         """The best score at ``scale`` with the walkers' predictions left out."""
         if scale not in self._unhindered:
-            plan = self.planner._choose(self.contacts(scale), None, goal_dir, self.crop, scale, self.candidates)
+            plan = self.planner._choose(self.contacts(scale), None, self.score, self.crop, scale, self.candidates)
             self._unhindered[scale] = 0.0 if plan is None else plan.score
         return self._unhindered[scale]
 
