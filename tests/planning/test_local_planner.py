@@ -256,3 +256,46 @@ def test_people_min_score_slows_behind_a_crossing_walker_instead_of_turning_his_
     turned, kept = plans[0.0], plans[0.8]
     assert turned.speed_cap == 1.0 and turned.path[-1, 1] > 0.2
     assert kept.speed_cap < 1.0 and abs(kept.path[-1, 1]) < 0.1 and kept.score > 4 * turned.score
+
+
+def test_stopping_as_a_cap_waits_behind_a_walker_instead_of_turning_ahead_of_him():
+    # 1.6 m ahead and 1 m to the right, crossing to the left at 0.5 m/s: at every moving cap
+    # he walks into the way, and the free way turns left, ahead of him. Listing 0 among the
+    # caps lets the robot stop on its way and let him pass.
+    person, velocity, goal = np.array([[1.6, -1.0]]), np.array([[0.0, 0.5]]), np.array([6.0, 0.0])
+    plans = {}
+    for speeds in ((1.0, 0.6, 0.3), (1.0, 0.6, 0.3, 0.0)):
+        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=0.8, people_speeds=speeds))
+        planner.speed = 0.8
+        plans[len(speeds)] = planner.plan(body(person[0]), goal, (person, velocity))
+    turned, waited = plans[3], plans[4]
+    assert turned.speed_cap == 1.0 and turned.path[-1, 1] > 0.5
+    assert waited.speed_cap == 0.0 and abs(waited.path[-1, 1]) < 0.1
+    assert planner.follow(waited, goal, 0.1).v < 0.8  # slowing to a stop
+
+
+@pytest.mark.parametrize("speeds", [(0.6, 1.0), (1.0, -0.3), ()])
+def test_people_speeds_must_fall_from_fastest_to_slowest(speeds):
+    with pytest.raises(GroupnavError, match="people_speeds must be speeds"):
+        LocalPlannerConfig(people_speeds=speeds)
+
+
+def test_a_longer_group_space_horizon_steps_aside_from_an_oncoming_group_sooner():
+    # Two abreast (1.8 m apart) walk toward the robot at 0.8 m/s from 8 m: how far apart
+    # robot and group are when the robot is first 0.3 m off its line.
+    def people(t):
+        x = 8.0 - 0.8 * t
+        return np.array([[x, 0.9], [x, -0.9]]), np.array([[-0.8, 0.0], [-0.8, 0.0]])
+
+    def scan(t):
+        return np.vstack([body(p) for p in people(t)[0]])
+
+    apart = {}
+    for horizon in (2.0, 4.0):
+        config = replace(TIME_AWARE, group_space=True, group_space_horizon=horizon)
+        poses = drive(np.zeros((0, 2)), goal=(12.0, 0.0), moving=scan, seconds=30, config=config, people=people,
+                      groups=np.array([[0, 1]]))
+        assert np.hypot(*(poses[-1, :2] - [12, 0])) < 0.2
+        off = int(np.argmax(np.abs(poses[:, 1]) > 0.3))
+        apart[horizon] = people(off * 0.1)[0][0, 0] - poses[off, 0]
+    assert apart[4.0] > apart[2.0] + 2.0  # 5.5 m against 2.9 m

@@ -50,9 +50,12 @@ class PlannerSpec:
 # (2026-12-14) keeps it further from people (200 paired episodes). Since 2026-12-16 it also keeps
 # out of the space between members of a group (the social planner's groups) and slows behind a
 # crossing walker rather than turning to walk ahead of him (fewer group intrusions, a shorter
-# path; 200 paired episodes, docs/results/ablations.md).
+# path; 200 paired episodes, docs/results/ablations.md). Later that day it may also stop and
+# wait (cap 0) and predicts group space 4 s ahead, so that it steps aside from a group walking
+# toward it in time (group intrusions 0.135 → 0.02 per episode, 200 paired episodes).
 TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="latest-conflict",
-                                      group_space=True, people_min_score=0.8)
+                                      group_space=True, people_min_score=0.8, people_speeds=(1.0, 0.6, 0.3, 0.0),
+                                      group_space_horizon=4.0)
 
 
 PLANNERS: dict[str, PlannerSpec] = {

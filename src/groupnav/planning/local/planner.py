@@ -61,7 +61,8 @@ class LocalPlannerConfig:
     # (at least the path's 2 · clearance · scale within reach of a point) behind to
     # people_arc_after ahead of the arc length the robot covers by then going to the speed
     # cap at people_accel. The caps in people_speeds are tried in order (with every path
-    # scale), the first with a free path wins and caps the robot's speed. With none free,
+    # scale), the first with a free path wins and caps the robot's speed; a cap of 0 stops the
+    # robot, pointed along a path nobody's prediction crosses near it. With none free,
     # people_fallback says what to do: "creep" (the plain scan chooses the path, the speed
     # is capped at people_fallback_speed) or "latest-conflict" (over every cap, stopping
     # included, scale and path not blocked by the scan: the one whose first crossing of
@@ -92,8 +93,16 @@ class LocalPlannerConfig:
     group_space: bool = False
     group_space_spacing: float = 0.3  # m; under twice the smallest clearance (0.45 m · 0.75): no path slips through
     group_space_max_gap: float = 2.5  # m between the two centres (three abreast span about 2 m)
+    # s, group space is predicted this far (its members' discs: people_horizon). A group walking
+    # toward the robot is seen while there is still time to step aside: its space sweeps a
+    # band the robot cannot slip through, a walker alone is passed at the last moment.
+    group_space_horizon: float = 2.0
 
     def __post_init__(self) -> None:
+        speeds = np.asarray(self.people_speeds, float)
+        if not len(speeds) or speeds.min() < 0 or (np.diff(speeds) >= 0).any():
+            raise GroupnavError(f"people_speeds must be speeds (m/s) from fastest to slowest, each at least 0, "
+                                f"got {self.people_speeds}")
         if self.people_fallback not in PEOPLE_FALLBACKS:
             raise GroupnavError(f"people_fallback must be one of {', '.join(PEOPLE_FALLBACKS)}, got {self.people_fallback!r}")
 
@@ -195,7 +204,7 @@ class LocalPlanner:
         c = self.config
         first = None
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
-            for cap_index, cap in enumerate(c.people_speeds):  # stopping (the last cap) is not tried
+            for cap_index, cap in enumerate(c.people_speeds):  # stopping only where people_speeds lists 0
                 for scale in c.scales:
                     plan = self._choose(scene.contacts(scale), scene.hits(cap_index, scale, upto), scene.score,
                                         scene.crop, scale, scene.candidates)
@@ -215,7 +224,7 @@ class LocalPlanner:
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
         at each of people_speeds and 0 (stopping)."""
         c = self.config
-        caps = (*c.people_speeds, 0.0)  # stopping covers least: it widens no window's reach
+        caps = tuple(dict.fromkeys((*c.people_speeds, 0.0)))  # stopping covers least: it widens no window's reach
         points, steps = self._predicted_people(pos[walking], vel[walking], c.people_horizon)
         discs = len(points)
         if len(pairs):
@@ -300,9 +309,9 @@ class LocalPlanner:
     def _predicted_group_space(self, pos: np.ndarray, vel: np.ndarray, pairs: np.ndarray
                                ) -> tuple[np.ndarray, np.ndarray]:
         """Points along the segment between the two of each pair every people_step up to
-        people_horizon, both predicted at constant velocity, and the time step of each."""
+        group_space_horizon, both predicted at constant velocity, and the time step of each."""
         c = self.config
-        steps, at = self._constant_velocity(pos, vel, c.people_horizon)
+        steps, at = self._constant_velocity(pos, vel, c.group_space_horizon)
         points, seg, _ = points_along(at[pairs[:, 0]].reshape(-1, 2), at[pairs[:, 1]].reshape(-1, 2),
                                       c.group_space_spacing)
         return points, np.tile(steps, len(pairs))[seg]
@@ -428,7 +437,7 @@ class LocalPlanner:
 class _TimedScene:
     """One cycle's obstacles for time-aware blocking: the scan without walkers, then the
     ``timed`` points (the walkers' discs, the first ``discs`` of them, then group space);
-    ``covered`` (caps, points), the arc covered at each of ``caps`` (people_speeds, then 0:
+    ``covered`` (caps, points), the arc covered at each of ``caps`` (people_speeds, then 0 if not there:
     stopping) by each point's time, and ``steps`` (points,) its time in people_step. The
     grid lookups of a scale are made when first asked for (most cycles find a free path at
     the first scale)."""
