@@ -93,9 +93,10 @@ class LocalPlannerConfig:
     group_space: bool = False
     group_space_spacing: float = 0.3  # m; under twice the smallest clearance (0.45 m · 0.75): no path slips through
     group_space_max_gap: float = 2.5  # m between the two centres (three abreast span about 2 m)
-    # s, group space is predicted this far (its members' discs: people_horizon). A group walking
-    # toward the robot is seen while there is still time to step aside: its space sweeps a
-    # band the robot cannot slip through, a walker alone is passed at the last moment.
+    # s, group space is predicted this far (its members' discs, like everyone's: people_horizon).
+    # A group walking toward the robot sweeps a band as wide as the group, which the robot must
+    # see early enough to step aside; a walker alone is passed by a small turn (and 3–4 s for
+    # the discs did not help: docs/results/ablations.md).
     group_space_horizon: float = 2.0
 
     def __post_init__(self) -> None:
