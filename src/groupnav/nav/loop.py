@@ -52,7 +52,8 @@ class PlannerSpec:
 # crossing walker rather than turning to walk ahead of him (fewer group intrusions, a shorter
 # path; 200 paired episodes, docs/results/ablations.md). Later that day it may also stop and
 # wait (cap 0) and predicts group space 4 s ahead, so that it steps aside from a group walking
-# toward it in time (group intrusions 0.135 → 0.02 per episode, 200 paired episodes).
+# toward it in time (group intrusions 0.135 → 0.02 per episode over the 200 paired episodes the
+# horizon was chosen on, 0.08 → 0.055 over 200 held-out ones).
 TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="latest-conflict",
                                       group_space=True, people_min_score=0.8, people_speeds=(1.0, 0.6, 0.3, 0.0),
                                       group_space_horizon=4.0)

@@ -225,7 +225,8 @@ class LocalPlanner:
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
         at each of people_speeds and 0 (stopping)."""
         c = self.config
-        caps = tuple(dict.fromkeys((*c.people_speeds, 0.0)))  # stopping covers least: it widens no window's reach
+        # stopping covers least: it widens no window's reach (people_speeds falls, so a 0 there is last)
+        caps = c.people_speeds if c.people_speeds[-1] == 0 else (*c.people_speeds, 0.0)
         points, steps = self._predicted_people(pos[walking], vel[walking], c.people_horizon)
         discs = len(points)
         if len(pairs):
@@ -253,7 +254,7 @@ class LocalPlanner:
         scan blocks every path."""
         c, lib = self.config, self.library
         score = scene.score.ravel()
-        levels = int(scene.steps.max(initial=0)) + 1
+        levels = int(scene.steps[:scene.discs].max(initial=0)) + 1  # group space, further ahead, is not asked
         best, best_key = None, None
         for cap_index, cap in enumerate(scene.caps):
             for scale in c.scales:
