@@ -193,8 +193,34 @@ def test_when_every_way_is_crossed_latest_conflict_waits_where_creeping_walks_on
     assert caps == {"creep": 0.3, "latest-conflict": 0.0}
 
 
+def test_clearance_fallback_steps_out_of_the_way_of_a_group_walking_at_the_robot():
+    # Three abreast, 0.7 m apart, appear 3 m ahead and walk straight at the robot at 1.1 m/s,
+    # their middle 0.3 m to its left: soon every way at every cap meets one of them. Putting
+    # the meeting latest drives on into the nearest (centre distance 0.34 m); keeping the
+    # predicted distance passes the group 0.75 m from anyone.
+    offsets = np.array([[0.0, -0.7], [0.0, 0.0], [0.0, 0.7]])
+
+    def people(t):
+        return np.array([3.0 - 1.1 * t, 0.3]) + offsets, np.tile([-1.1, 0.0], (3, 1))
+
+    def scan(t):
+        return np.vstack([body(p) for p in people(t)[0]])
+
+    config = replace(TIME_AWARE, group_space=True, people_speeds=(1.0, 0.6, 0.3, 0.0), people_min_score=0.8,
+                     group_space_horizon=4.0)
+    nearest = {}
+    for fallback in ("latest-conflict", "clearance"):
+        poses = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=20,
+                      config=replace(config, people_fallback=fallback), people=people,
+                      groups=np.array([[0, 1], [1, 2], [0, 2]]))
+        assert np.hypot(*(poses[-1, :2] - [8, 0])) < 0.2
+        times = np.arange(len(poses)) * 0.1
+        nearest[fallback] = min(np.hypot(*(people(t)[0] - p[:2]).T).min() for t, p in zip(times, poses))
+    assert nearest["latest-conflict"] < 0.55 < 0.7 < nearest["clearance"]  # 0.55: the two radii
+
+
 def test_unknown_people_fallback_is_refused():
-    with pytest.raises(GroupnavError, match="people_fallback must be one of creep, latest-conflict"):
+    with pytest.raises(GroupnavError, match="people_fallback must be one of creep, latest-conflict, clearance"):
         LocalPlannerConfig(people_fallback="wait")
 
 

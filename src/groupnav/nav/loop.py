@@ -42,8 +42,9 @@ class PlannerSpec:
 
 
 # Ours: the local planner also sees where tracked people walk (LocalPlannerConfig.predict_people),
-# takes the way whose crossing of someone's comes latest when every way crosses one, and keeps
-# some speed through small turns where CMU's follower brakes (docs/navigation.md). group-navigan
+# takes the way that keeps furthest from everyone's predicted centre when every way crosses
+# someone's, and keeps some speed through small turns where CMU's follower brakes
+# (docs/navigation.md). group-navigan
 # and its ablations drive with it since 2026-12-13 (fewer contacts, 200 paired episodes); direct
 # and group-navigan-paper with CMU's. When every way is crossed it first stopped, then crept at
 # 0.3 m/s (2026-12-13: success, two sets of 200 paired episodes); the latest-conflict fallback
@@ -53,8 +54,11 @@ class PlannerSpec:
 # path; 200 paired episodes, docs/results/ablations.md). Later that day it may also stop and
 # wait (cap 0) and predicts group space 4 s ahead, so that it steps aside from a group walking
 # toward it in time (group intrusions 0.135 → 0.02 per episode over the 200 paired episodes the
-# horizon was chosen on, 0.08 → 0.055 over 200 held-out ones).
-TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="latest-conflict",
+# horizon was chosen on, 0.08 → 0.055 over 200 held-out ones). The clearance fallback replaced
+# the latest conflict on 2026-12-16 too: that one drove on at full speed beside people it was
+# about to touch (contacts 0.06 → 0 per episode over the same 200, 0.045 → 0.0125 over 400
+# held-out ones).
+TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="clearance",
                                       group_space=True, people_min_score=0.8, people_speeds=(1.0, 0.6, 0.3, 0.0),
                                       group_space_horizon=4.0)
 

@@ -26,7 +26,7 @@ from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_li
 from groupnav.sim.robot import Command
 
 
-PEOPLE_FALLBACKS = ("creep", "latest-conflict")
+PEOPLE_FALLBACKS = ("creep", "latest-conflict", "clearance")
 
 
 @dataclass(frozen=True)
@@ -64,9 +64,11 @@ class LocalPlannerConfig:
     # scale), the first with a free path wins and caps the robot's speed; a cap of 0 stops the
     # robot, pointed along a path nobody's prediction crosses near it. With none free,
     # people_fallback says what to do: "creep" (the plain scan chooses the path, the speed
-    # is capped at people_fallback_speed) or "latest-conflict" (over every cap, stopping
+    # is capped at people_fallback_speed), "latest-conflict" (over every cap, stopping
     # included, scale and path not blocked by the scan: the one whose first crossing of
-    # someone's predicted way comes latest, ties to the better score; see _latest_conflict).
+    # someone's predicted way comes latest, ties to the better score; see _latest_conflict)
+    # or "clearance" (the same choices, the one that keeps the robot furthest from every
+    # walker's predicted centre; see _clearest).
     predict_people: bool = False
     people_min_speed: float = 0.3  # m/s; slower people stay in the scan as they are
     people_horizon: float = 2.0  # s
@@ -80,7 +82,7 @@ class LocalPlannerConfig:
     # crossing walker instead of turning away to walk ahead of him. None reaching it: the
     # first free path. 0: the first free path always.
     people_min_score: float = 0.0
-    people_fallback: str = "creep"  # or "latest-conflict"
+    people_fallback: str = "creep"  # or "latest-conflict", "clearance"
     people_fallback_speed: float = 0.3  # m/s, for "creep"
     people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
     # Group space (ours): the segments between members of one group (pairs given to plan(),
@@ -141,6 +143,13 @@ class LocalPlanner:
         half = steps // 2
         self.rotation_weight = (1.0 + half - np.abs(np.arange(steps) - half)) / (1.0 + half)
         self.group_onehot = np.eye(self.library.group.max() + 1)[self.library.group]  # (343, 7)
+        # Per group, the path that goes straight on after the first segment (its later offsets 0):
+        # how the clearance fallback follows a first segment beyond its end.
+        lib = self.library
+        first_end = lib.paths[:, np.searchsorted(lib.arc, config.library.segment_length)]
+        bend = np.abs(lib.end_direction - np.arctan2(first_end[:, 1], first_end[:, 0]))
+        order = np.lexsort((bend, lib.group))
+        self.straight_paths = lib.paths[order[np.searchsorted(lib.group[order], np.arange(self.group_onehot.shape[1]))]]
         self.speed = 0.0
 
     def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None,
@@ -173,8 +182,8 @@ class LocalPlanner:
                 plan = self._plan_timed(scene)
                 if plan is not None:
                     return plan
-                if c.people_fallback == "latest-conflict":
-                    plan = self._latest_conflict(scene)
+                if c.people_fallback != "creep":
+                    plan = (self._latest_conflict if c.people_fallback == "latest-conflict" else self._clearest)(scene)
                     if plan is not None:
                         return plan
                 return replace(self._plan_static(obstacles, score, goal_dist, candidates),
@@ -227,7 +236,8 @@ class LocalPlanner:
         c = self.config
         # stopping covers least: it widens no window's reach (people_speeds falls, so a 0 there is last)
         caps = c.people_speeds if c.people_speeds[-1] == 0 else (*c.people_speeds, 0.0)
-        points, steps = self._predicted_people(pos[walking], vel[walking], c.people_horizon)
+        steps, walkers = self._constant_velocity(pos[walking], vel[walking], c.people_horizon)
+        points, steps = self._disc_points(walkers, steps)
         discs = len(points)
         if len(pairs):
             space, space_steps = self._predicted_group_space(pos, vel, pairs)
@@ -243,7 +253,7 @@ class LocalPlanner:
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
         return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
-                           candidates, score, furthest, caps, covered[:, useful], steps[useful])
+                           candidates, score, furthest, caps, covered[:, useful], steps[useful], walkers)
 
     def _latest_conflict(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
@@ -279,6 +289,46 @@ class LocalPlanner:
         return replace(self._segment(int(rot_index), int(lib.group[path_index]), scene.crop, scale,
                                      scene.candidates, 0), speed_cap=float(cap))
 
+    def _clearest(self, scene: "_TimedScene") -> LocalPlan | None:
+        """When every path at every cap crosses someone's predicted way: the cap (stopping
+        included), scale and first segment free of the scan (some path of its group is) that
+        keeps the robot furthest from every walker's predicted centre up to people_horizon,
+        the robot going on straight after the segment's end. A distance of clearance +
+        people_radius (what blocking keeps) is enough: among choices that keep it, or tie,
+        the better score wins, then the faster cap and the larger scale. None when the scan
+        blocks every path."""
+        c, lib = self.config, self.library
+        walkers = scene.walkers[:, 1:]  # (K, S, 2); the present is the same for every choice
+        times = np.arange(1, walkers.shape[1] + 1) * c.people_step
+        enough = c.library.clearance + c.people_radius
+        rot = self.rotations[scene.candidates]
+        cos, sin = np.cos(rot)[:, None, None], np.sin(rot)[:, None, None]
+        best, best_key = None, None
+        for cap in scene.caps:
+            arc = self._covered(times, cap)
+            for scale in c.scales:
+                free = scene.contacts(scale)[0] < c.points_to_block  # (R, 343)
+                open_groups = (free @ self.group_onehot) > 0  # (R, 7)
+                if not open_groups.any():
+                    continue
+                group_score = (scene.score * free) @ self.group_onehot
+                at = np.minimum(np.round(arc / (scale * lib.config.sample_spacing)).astype(int), len(lib.arc) - 1)
+                local = self.straight_paths[:, at] * scale  # (7, S, 2), library frame
+                x = cos * local[None, ..., 0] - sin * local[None, ..., 1]  # (R, 7, S), robot frame
+                y = sin * local[None, ..., 0] + cos * local[None, ..., 1]
+                dist = np.hypot(x[:, :, None] - walkers[None, None, ..., 0],
+                                y[:, :, None] - walkers[None, None, ..., 1]).min(axis=(2, 3))  # (R, 7)
+                clear = np.where(open_groups, np.minimum(dist, enough), -1.0)
+                tied = np.where(clear == clear.max(), group_score, -np.inf)
+                rot_index, group = np.unravel_index(np.argmax(tied), tied.shape)
+                key = (clear.max(), tied[rot_index, group])
+                if best_key is None or key > best_key:
+                    best_key, best = key, (cap, scale, int(rot_index), int(group))
+        if best is None:
+            return None
+        cap, scale, rot_index, group = best
+        return replace(self._segment(rot_index, group, scene.crop, scale, scene.candidates, 0), speed_cap=float(cap))
+
     def _plan_static(self, obstacles, score, goal_dist, candidates) -> LocalPlan:
         c = self.config
         attempts = [(s, c.range) for s in c.scales]
@@ -292,11 +342,10 @@ class LocalPlanner:
                 return plan
         return LocalPlan(None, c.scales[-1], c.min_range, 0.0, -1, 0)
 
-    def _predicted_people(self, pos: np.ndarray, vel: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
-        """Points of every walker's disc every people_step up to ``horizon`` (centre and six
-        on the rim), and the time step (in people_step) of each."""
+    def _disc_points(self, centres: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points of every walker's disc at each of ``centres`` (K, S, 2), at time ``steps``
+        (S,) in people_step (centre and six on the rim), and the time step of each point."""
         c = self.config
-        steps, centres = self._constant_velocity(pos, vel, horizon)
         ring = c.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
         offsets = np.concatenate([[0.0], ring])
         disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
@@ -455,6 +504,7 @@ class _TimedScene:
     caps: tuple[float, ...]
     covered: np.ndarray
     steps: np.ndarray
+    walkers: np.ndarray  # (K, S, 2) the walkers' predicted centres every people_step
     _by_scale: dict = field(default_factory=dict)
     _keys: dict = field(default_factory=dict)
     _unhindered: dict = field(default_factory=dict)
