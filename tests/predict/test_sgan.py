@@ -29,6 +29,24 @@ def test_parameter_counts_match_released_models():
     assert count_params(g20vp) == 46386  # 46.4 k
 
 
+def test_released_discriminator_never_scores_below_zero():
+    # the released code's ReLU on the score (d_score_relu) against our linear one
+    traj, mask = windows()
+    batch = make_batch(traj, mask, 8)
+    full = torch.cat([batch.obs, batch.future], dim=1)
+    rel = torch.cat([batch.obs_rel, batch.future_rel], dim=1)
+    logits = {}
+    for relu in (False, True):
+        torch.manual_seed(0)
+        _, d = build_networks(model_config("sgan", {"d_score_relu": relu}))
+        last = [m for m in d.classifier if isinstance(m, torch.nn.Linear)][-1]
+        with torch.no_grad():
+            last.bias -= 0.05  # some scores below 0
+        logits[relu] = d(full, rel, batch)
+    assert (logits[False] < 0).any() and (logits[True] >= 0).all()
+    torch.testing.assert_close(logits[True], logits[False].clamp(min=0))  # same weights, clipped score
+
+
 def test_scene_pairs():
     i, j = scene_pairs(np.array([2, 1]))
     assert list(zip(i, j)) == [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)]

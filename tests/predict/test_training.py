@@ -1,6 +1,7 @@
 """The training loop on a tiny synthetic data root (fast; no real data needed)."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -59,6 +60,12 @@ def test_config_errors(tmp_path):
     (tmp_path / "ok.toml").write_text("epochs = 3\n[model]\nnoise_dim = 4\n")
     config = load_train_config(tmp_path / "ok.toml", ["model.pool_every_step=true"], model="sgan-p")
     assert config.epochs == 3 and config.model_overrides == {"noise_dim": 4, "pool_every_step": True}
+    # beside the model's name, the architecture goes under [network] (TOML has one "model")
+    (tmp_path / "named.toml").write_text('model = "sgan"\n[network]\nd_score_relu = true\n')
+    config = load_train_config(tmp_path / "named.toml")
+    assert config.model == "sgan" and config.model_overrides == {"d_score_relu": True}
+    shipped = load_train_config(Path(__file__).parents[2] / "configs" / "sgan_20v.toml")
+    assert shipped.model_overrides == {"d_score_relu": True}
 
 
 def test_cli_train_and_eval(tiny_root, tmp_path, capsys):

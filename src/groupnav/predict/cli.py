@@ -140,7 +140,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tr = sub.add_parser("train", help="train a neural predictor on a split's train files")
     tr.add_argument("--model", required=True, choices=["sgan", "sgan-p", "navigan", "group-navigan"])
     tr.add_argument("--split", required=True, help=f"leave-one-out split: {', '.join(SPLITS)}")
-    tr.add_argument("--config", help="TOML file of TrainConfig keys, with a [model] table for the architecture")
+    tr.add_argument("--config", help="TOML file of TrainConfig keys, with a [network] table for the architecture")
     tr.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key (model.KEY for the architecture); repeatable")
     tr.add_argument("--out", help="run folder (default runs/MODEL_SPLIT_OBS_PRED)")
     tr.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")

@@ -33,6 +33,10 @@ class NetworkSizes:
     bottleneck_dim: int = 8
     d_type: str = "global"  # "global": trajectory only; "local": trajectory plus pooling
     d_h_dim: int = 48
+    # The released code ends the discriminator's classifier with a ReLU, so its logit is never
+    # negative and it can never call a trajectory fake with more than 50 % confidence (nor pass
+    # the generator a gradient through a score it has clipped to 0). False: a linear score (ours).
+    d_score_relu: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -222,8 +226,7 @@ class SGANDiscriminator(nn.Module):
         if c.d_type == "local":
             self.pool = PoolNet(c.embedding_dim, c.d_h_dim, c.pool_hidden_dim, c.d_h_dim)
             extra = c.d_h_dim
-        # A linear last layer: Social GAN's ReLU on the score caps the discriminator at p >= 0.5.
-        self.classifier = mlp([c.d_h_dim + extra, c.mlp_dim, 1], final_activation=False)
+        self.classifier = mlp([c.d_h_dim + extra, c.mlp_dim, 1], final_activation=c.d_score_relu)
 
     def forward(self, traj: torch.Tensor, rel: torch.Tensor, batch: AgentBatch) -> torch.Tensor:
         """(P,) logits; ``traj`` / ``rel`` are (P, obs_len + pred_len, 2)."""

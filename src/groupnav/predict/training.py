@@ -105,8 +105,9 @@ class TrainConfig:
 
 
 def load_train_config(path: str | os.PathLike | None = None, overrides: list[str] = (), **explicit) -> TrainConfig:
-    """Defaults, then the TOML file (top-level keys; ``[model]`` for architecture), then
-    ``--set key=value`` overrides (``model.key=value`` for architecture), then explicit flags."""
+    """Defaults, then the TOML file (top-level keys; ``[network]`` for architecture, or
+    ``[model]`` in a file that leaves the model's name to the command line), then ``--set
+    key=value`` overrides (``model.key=value`` for architecture), then explicit flags."""
     values: dict = {}
     known = {f.name: f for f in fields(TrainConfig)}
     if path is not None:
@@ -117,11 +118,16 @@ def load_train_config(path: str | os.PathLike | None = None, overrides: list[str
             raise GroupnavError(f"config file {path} does not exist") from None
         except tomllib.TOMLDecodeError as exc:
             raise GroupnavError(f"{path}: invalid TOML: {exc}") from None
-        model_table = values.pop("model", {})
-        values["model_overrides"] = dict(model_table) if isinstance(model_table, dict) else {}
+        # TOML cannot hold both model = "sgan" and a [model] table
+        network = values.pop("network", {})
+        if isinstance(values.get("model"), dict):
+            network = {**values.pop("model"), **network}
+        if not isinstance(network, dict):
+            raise GroupnavError(f"{path}: network must be a table of architecture keys ([network])")
+        values["model_overrides"] = dict(network)
         for key in values:
             if key not in known:
-                raise GroupnavError(f"{path}: unknown key {key!r}; valid: {', '.join(k for k in known if k != 'model_overrides')}, [model]")
+                raise GroupnavError(f"{path}: unknown key {key!r}; valid: {', '.join(k for k in known if k != 'model_overrides')}, [network]")
     values.setdefault("model_overrides", {})
     for item in overrides:
         key, sep, raw = item.partition("=")
