@@ -325,3 +325,20 @@ def test_a_longer_group_space_horizon_steps_aside_from_an_oncoming_group_sooner(
         off = int(np.argmax(np.abs(poses[:, 1]) > 0.3))
         apart[horizon] = people(off * 0.1)[0][0, 0] - poses[off, 0]
     assert apart[4.0] > apart[2.0] + 2.0  # 5.5 m against 2.9 m
+
+
+def test_people_min_score_along_deg_overtakes_a_slow_walker_going_the_robots_way():
+    # 1.5 m ahead, walking the robot's way at 0.4 m/s: holding every cap's way against the
+    # way with no walker at all keeps the robot crawling behind him; holding it against the
+    # best way around him (he is not crossing) lets it pass him at full speed.
+    person, velocity, goal = np.array([[1.5, 0.0]]), np.array([[0.4, 0.0]]), np.array([6.0, 0.0])
+    plans = {}
+    for along in (0.0, 45.0):
+        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=0.8,
+                                                  people_min_score_along_deg=along))
+        planner.speed = 1.0
+        plans[along] = planner.plan(body(person[0]), goal, (person, velocity))
+    behind, past = plans[0.0], plans[45.0]
+    assert behind.speed_cap < 1.0 and abs(behind.path[-1, 1]) < 0.1
+    assert past.speed_cap == 1.0 and abs(past.path[-1, 1]) > 0.5
+

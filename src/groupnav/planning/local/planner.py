@@ -82,6 +82,10 @@ class LocalPlannerConfig:
     # crossing walker instead of turning away to walk ahead of him. None reaching it: the
     # first free path. 0: the first free path always.
     people_min_score: float = 0.0
+    # deg: walkers heading within this of the goal direction stay in the best path the cap's path
+    # is held against (they are not crossing: the robot overtakes a slow one rather than
+    # crawling behind him). 0: every walker is left out.
+    people_min_score_along_deg: float = 0.0
     people_fallback: str = "creep"  # or "latest-conflict", "clearance"
     people_fallback_speed: float = 0.3  # m/s, for "creep"
     people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
@@ -178,7 +182,7 @@ class LocalPlanner:
             if walking.any():
                 gap = np.hypot(*(obstacles[:, None] - pos[walking][None]).transpose(2, 0, 1)).min(axis=1)
                 still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
-                scene = self._timed_scene(still, pos, vel, walking, pairs[moving], crop, candidates, score)
+                scene = self._timed_scene(still, pos, vel, walking, pairs[moving], crop, candidates, score, goal_dir)
                 plan = self._plan_timed(scene)
                 if plan is not None:
                     return plan
@@ -221,7 +225,7 @@ class LocalPlanner:
                     if plan is None:
                         continue
                     plan = replace(plan, speed_cap=cap)
-                    if c.people_min_score <= 0 or plan.score >= c.people_min_score * scene.unhindered_score(scale):
+                    if c.people_min_score <= 0 or plan.score >= c.people_min_score * scene.unhindered_score(cap_index, scale):
                         return plan
                     if first is None:
                         first = plan
@@ -229,7 +233,7 @@ class LocalPlanner:
                 return first
         return None
 
-    def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates, score) -> "_TimedScene":
+    def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates, score, goal_dir) -> "_TimedScene":
         """The scan without walkers, the walkers' predicted discs and the predicted group space
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
         at each of people_speeds and 0 (stopping)."""
@@ -239,9 +243,13 @@ class LocalPlanner:
         steps, walkers = self._constant_velocity(pos[walking], vel[walking], c.people_horizon)
         points, steps = self._disc_points(walkers, steps)
         discs = len(points)
+        heading = np.arctan2(vel[walking, 1], vel[walking, 0])
+        along = np.abs(np.angle(np.exp(1j * (heading - goal_dir)))) < np.deg2rad(c.people_min_score_along_deg)
+        along = np.repeat(along, discs // max(len(heading), 1))  # per disc point: K walkers × S steps × 7
         if len(pairs):
             space, space_steps = self._predicted_group_space(pos, vel, pairs)
             points, steps = np.concatenate([points, space]), np.concatenate([steps, space_steps])
+            along = np.concatenate([along, np.zeros(len(space), bool)])
         times = steps * c.people_step
         dist = np.hypot(points[:, 0], points[:, 1])
         # A path comes within the clearance of a point at distance d only from arc d − clearance
@@ -253,7 +261,8 @@ class LocalPlanner:
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
         return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
-                           candidates, score, furthest, caps, covered[:, useful], steps[useful], walkers)
+                           candidates, score, furthest, caps, covered[:, useful], steps[useful], walkers,
+                           along[useful])
 
     def _latest_conflict(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
@@ -505,6 +514,7 @@ class _TimedScene:
     covered: np.ndarray
     steps: np.ndarray
     walkers: np.ndarray  # (K, S, 2) the walkers' predicted centres every people_step
+    along: np.ndarray  # (timed,) the point is a disc of a walker going the robot's way (people_min_score_along_deg)
     _by_scale: dict = field(default_factory=dict)
     _keys: dict = field(default_factory=dict)
     _unhindered: dict = field(default_factory=dict)
@@ -516,12 +526,15 @@ class _TimedScene:
                                                            self.candidates, self.furthest)
         return self._by_scale[scale]
 
-    def unhindered_score(self, scale: float) -> float:
-        """The best score at ``scale`` with the walkers' predictions left out."""
-        if scale not in self._unhindered:
-            plan = self.planner._choose(self.contacts(scale), None, self.score, self.crop, scale, self.candidates)
-            self._unhindered[scale] = 0.0 if plan is None else plan.score
-        return self._unhindered[scale]
+    def unhindered_score(self, cap_index: int, scale: float) -> float:
+        """The best score at ``caps[cap_index]`` and ``scale`` with the predictions left out but
+        those of walkers going the robot's way (none unless people_min_score_along_deg)."""
+        key = (cap_index, scale) if self.along.any() else scale  # without them, one per scale
+        if key not in self._unhindered:
+            hit = self.hits(cap_index, scale, self.timed) & self.along[self.contacts(scale)[1][3]] if self.along.any() else None
+            plan = self.planner._choose(self.contacts(scale), hit, self.score, self.crop, scale, self.candidates)
+            self._unhindered[key] = 0.0 if plan is None else plan.score
+        return self._unhindered[key]
 
     def hits(self, cap_index: int, scale: float, upto: int) -> np.ndarray:
         """``_timed_hits`` at ``caps[cap_index]`` and ``scale`` of the first ``upto`` timed points,
