@@ -120,6 +120,22 @@ def test_fingerprint_holds_what_differs_from_the_defaults():
     assert fingerprint(scenario, NavConfig(planner="orca")) != direct
 
 
+def test_fingerprint_holds_the_predictors_weights(tmp_path):
+    # a run reused after retraining would report the old weights' episodes
+    from groupnav.nav.experiments import fingerprint
+
+    scenario = load_scenario("paper-2groups")
+    a, b = tmp_path / "a.pt", tmp_path / "b.pt"
+    a.write_bytes(b"weights one")
+    b.write_bytes(b"weights two")
+    prints = [fingerprint(scenario, NavConfig(planner="sgan", predictor_checkpoint=str(p))) for p in (a, b)]
+    assert prints[0] != prints[1]
+    b.write_bytes(b"weights one")  # the same file retrained in place
+    assert fingerprint(scenario, NavConfig(planner="sgan", predictor_checkpoint=str(b))) != prints[1]
+    shipped = fingerprint(scenario, NavConfig(planner="sgan"))
+    assert shipped != fingerprint(scenario, NavConfig(planner="sgan", predictor_split="zara1"))
+
+
 def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     scenario = tmp_path / "tiny.toml"
     scenario.write_text(

@@ -14,7 +14,8 @@ from tqdm import tqdm
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import mean_ci95
-from groupnav.nav.loop import NavConfig, planner_local_config, run_episode
+from groupnav.nav.loop import PLANNERS, NavConfig, planner_local_config, run_episode
+from groupnav.predict.registry import shipped_weights
 from groupnav.sim.scenario import Scenario
 
 # summary key → (per-episode key, transform)
@@ -82,13 +83,18 @@ def _changed(config) -> dict:
 
 
 def fingerprint(scenario: Scenario, config: NavConfig) -> str:
-    """A digest of everything an episode is run from but its seed and the code: the scenario
-    and the navigation configuration (what differs from the defaults), the planner's own local
-    planner filled in. Two runs with the same fingerprint differ only if the code does."""
+    """A digest of everything an episode is run from but its seed and the code: the scenario,
+    the navigation configuration (what differs from the defaults), the planner's own local
+    planner filled in, and the bytes of the predictor's weights (shipped or given) where it
+    has any. Two runs with the same fingerprint differ only if the code does."""
     local = config.local or planner_local_config(config.planner)
-    text = json.dumps({"scenario": asdict(scenario), "nav": _changed(replace(config, local=local))},
-                      sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    parts = {"scenario": asdict(scenario), "nav": _changed(replace(config, local=local))}
+    predictor = PLANNERS[config.planner].predictor
+    if predictor is not None:
+        weights = Path(config.predictor_checkpoint or shipped_weights(predictor, config.predictor_split))
+        if weights.is_file():  # the baselines have none; a missing checkpoint fails the run itself
+            parts["weights"] = hashlib.sha256(weights.read_bytes()).hexdigest()
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 0, workers: int = 1,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -14,9 +13,9 @@ from groupnav.predict.base import Predictor
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint
 from groupnav.predict.navigan import NaviGANConfig, NaviGANGenerator
+from groupnav.predict.registry import shipped_weights
 from groupnav.predict.sgan import SGANConfig, SGANDiscriminator, SGANGenerator, integrate
 
-WEIGHTS_DIR = Path(__file__).parent / "weights"
 
 # CLI name → (architecture class, overrides on top of its defaults).
 PRESETS: dict[str, tuple[type, dict]] = {
@@ -71,10 +70,6 @@ def windows_same_group(windows) -> np.ndarray:
 def data_protocol(split: str | None, obs_len: int, pred_len: int) -> dict:
     """What a checkpoint must agree with to be evaluated on a split."""
     return {"dataset": "eth_ucy", "split": split, "obs_len": obs_len, "pred_len": pred_len, "skip": 1, "min_peds": 2}
-
-
-def shipped_weights(model: str, split: str, obs_len: int = 8, pred_len: int = 8) -> Path:
-    return WEIGHTS_DIR / f"{model}_{split}_{obs_len}_{pred_len}.pt"
 
 
 class GeneratorPredictor(Predictor):
