@@ -94,6 +94,8 @@ def _inference(model: str, n: int, k: int, crowded: bool = False) -> dict:
         return fast.predict(obs, mask, 8, k, goals=goals, rng=rngs["fast"])
 
     entry = _compare(run_reference, run_fast, REPEATS[k])
+    # the fast path alone has drawn more noise by now: compare on two fresh, equal streams
+    rngs["reference"], rngs["fast"] = np.random.default_rng(1), np.random.default_rng(1)
     entry["max_abs_diff_m"] = float(np.abs(run_reference() - run_fast()).max())
     target = TARGETS_MS.get((model, n, k))
     if target is not None and not crowded:
