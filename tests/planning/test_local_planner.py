@@ -206,12 +206,12 @@ def test_clearance_fallback_steps_out_of_the_way_of_a_group_walking_at_the_robot
     def scan(t):
         return np.vstack([body(p) for p in people(t)[0]])
 
-    config = replace(TIME_AWARE, group_space=True, people_speeds=(1.0, 0.6, 0.3, 0.0), people_min_score=0.8,
-                     group_space_horizon=4.0)
+    from groupnav.nav.loop import TIME_AWARE_LOCAL  # the robot's planner, its fallback varied
+
     nearest = {}
     for fallback in ("latest-conflict", "clearance"):
         poses = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=20,
-                      config=replace(config, people_fallback=fallback), people=people,
+                      config=replace(TIME_AWARE_LOCAL, people_fallback=fallback), people=people,
                       groups=np.array([[0, 1], [1, 2], [0, 2]]))
         assert np.hypot(*(poses[-1, :2] - [8, 0])) < 0.2
         times = np.arange(len(poses)) * 0.1
@@ -341,4 +341,3 @@ def test_people_min_score_along_deg_overtakes_a_slow_walker_going_the_robots_way
     behind, past = plans[0.0], plans[45.0]
     assert behind.speed_cap < 1.0 and abs(behind.path[-1, 1]) < 0.1
     assert past.speed_cap == 1.0 and abs(past.path[-1, 1]) > 0.5
-

@@ -55,7 +55,7 @@ class PlannerSpec:
 # wait (cap 0) and predicts group space 4 s ahead, so that it steps aside from a group walking
 # toward it in time (group intrusions 0.135 → 0.02 per episode over the 200 paired episodes the
 # horizon was chosen on, 0.08 → 0.055 over 200 held-out ones). The clearance fallback replaced
-# the latest conflict on 2026-12-16 too: that one drove on at full speed beside people it was
+# the latest conflict on 2026-12-16 too: that one drove on, capped at 1 m/s, beside people it was
 # about to touch (contacts 0.06 → 0 per episode over the same 200, 0.045 → 0.0125 over 400
 # held-out ones).
 TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="clearance",

@@ -44,6 +44,7 @@ class PathLibrary:
     paths: np.ndarray  # (343, S, 2) robot-frame points, x forward
     arc: np.ndarray  # (S,) arc length of each sample (same for every path)
     group: np.ndarray  # (343,) index of the first-segment offset, 0..6
+    straight_on: np.ndarray  # (7,) per group, the path whose later segments add no offset
     end_direction: np.ndarray  # (343,) rad, polar angle of the path's end point
     grid_origin: np.ndarray  # (2,) lower-left corner of the grid
     grid_shape: tuple[int, int]
@@ -77,7 +78,7 @@ def _offsets(config: LibraryConfig, level: int) -> np.ndarray:
     return spacing * np.arange(-half, half + 1)
 
 
-def _path_points(config: LibraryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _path_points(config: LibraryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """All paths as polar curves r ∈ [0, 3L], sampled by radius then resampled by arc length."""
     o1, o2, o3 = (_offsets(config, level) for level in range(3))
     a1, a2, a3 = np.meshgrid(o1, o2, o3, indexing="ij")
@@ -97,7 +98,8 @@ def _path_points(config: LibraryConfig) -> tuple[np.ndarray, np.ndarray, np.ndar
     out = np.empty((len(xy), len(arc), 2))
     for c in range(2):  # two coordinates, not a loop over paths
         out[..., c] = _interp_rows(arc, s, xy[..., c])
-    return out, arc, group, knots[:, -1]
+    straight_on = np.flatnonzero((a2 == 0) & (a3 == 0)).astype(np.int64)  # one per group, in group order
+    return out, arc, group, straight_on, knots[:, -1]
 
 
 def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
@@ -116,7 +118,7 @@ def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
 @lru_cache(maxsize=4)
 def build_library(config: LibraryConfig = LibraryConfig()) -> PathLibrary:
     """Build the library and its grid (about a second; cached per config)."""
-    paths, arc, group, end_direction = _path_points(config)
+    paths, arc, group, straight_on, end_direction = _path_points(config)
     res, clear = config.grid_resolution, config.clearance
     lo = paths.reshape(-1, 2).min(axis=0) - clear
     hi = paths.reshape(-1, 2).max(axis=0) + clear
@@ -146,5 +148,5 @@ def build_library(config: LibraryConfig = LibraryConfig()) -> PathLibrary:
     cell_of, path_of = np.divmod(keys, len(paths))
     indptr = np.concatenate([[0], np.cumsum(np.bincount(cell_of, minlength=num_cells))])
     arc_of = np.minimum(arc_q[sample_in_path[first]], 254).astype(np.uint8)
-    return PathLibrary(config, paths, arc, group, end_direction, lo, shape, indptr,
+    return PathLibrary(config, paths, arc, group, straight_on, end_direction, lo, shape, indptr,
                        path_of.astype(np.int16), arc_of)

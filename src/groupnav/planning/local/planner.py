@@ -147,13 +147,6 @@ class LocalPlanner:
         half = steps // 2
         self.rotation_weight = (1.0 + half - np.abs(np.arange(steps) - half)) / (1.0 + half)
         self.group_onehot = np.eye(self.library.group.max() + 1)[self.library.group]  # (343, 7)
-        # Per group, the path that goes straight on after the first segment (its later offsets 0):
-        # how the clearance fallback follows a first segment beyond its end.
-        lib = self.library
-        first_end = lib.paths[:, np.searchsorted(lib.arc, config.library.segment_length)]
-        bend = np.abs(lib.end_direction - np.arctan2(first_end[:, 1], first_end[:, 0]))
-        order = np.lexsort((bend, lib.group))
-        self.straight_paths = lib.paths[order[np.searchsorted(lib.group[order], np.arange(self.group_onehot.shape[1]))]]
         self.speed = 0.0
 
     def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None,
@@ -186,8 +179,9 @@ class LocalPlanner:
                 plan = self._plan_timed(scene)
                 if plan is not None:
                     return plan
-                if c.people_fallback != "creep":
-                    plan = (self._latest_conflict if c.people_fallback == "latest-conflict" else self._clearest)(scene)
+                fallback = {"latest-conflict": self._latest_conflict, "clearance": self._clearest}.get(c.people_fallback)
+                if fallback is not None:
+                    plan = fallback(scene)
                     if plan is not None:
                         return plan
                 return replace(self._plan_static(obstacles, score, goal_dist, candidates),
@@ -245,7 +239,7 @@ class LocalPlanner:
         discs = len(points)
         heading = np.arctan2(vel[walking, 1], vel[walking, 0])
         along = np.abs(np.angle(np.exp(1j * (heading - goal_dir)))) < np.deg2rad(c.people_min_score_along_deg)
-        along = np.repeat(along, discs // max(len(heading), 1))  # per disc point: K walkers × S steps × 7
+        along = np.repeat(along, discs // len(heading))  # per disc point: K walkers × S steps × 7
         if len(pairs):
             space, space_steps = self._predicted_group_space(pos, vel, pairs)
             points, steps = np.concatenate([points, space]), np.concatenate([steps, space_steps])
@@ -322,7 +316,7 @@ class LocalPlanner:
                     continue
                 group_score = (scene.score * free) @ self.group_onehot
                 at = np.minimum(np.round(arc / (scale * lib.config.sample_spacing)).astype(int), len(lib.arc) - 1)
-                local = self.straight_paths[:, at] * scale  # (7, S, 2), library frame
+                local = lib.paths[lib.straight_on[:, None], at] * scale  # (7, S, 2), library frame, on straight past the segment
                 x = cos * local[None, ..., 0] - sin * local[None, ..., 1]  # (R, 7, S), robot frame
                 y = sin * local[None, ..., 0] + cos * local[None, ..., 1]
                 dist = np.hypot(x[:, :, None] - walkers[None, None, ..., 0],
@@ -529,9 +523,10 @@ class _TimedScene:
     def unhindered_score(self, cap_index: int, scale: float) -> float:
         """The best score at ``caps[cap_index]`` and ``scale`` with the predictions left out but
         those of walkers going the robot's way (none unless people_min_score_along_deg)."""
-        key = (cap_index, scale) if self.along.any() else scale  # without them, one per scale
+        along = self.along.any()
+        key = (cap_index if along else None, scale)  # without such walkers, one per scale
         if key not in self._unhindered:
-            hit = self.hits(cap_index, scale, self.timed) & self.along[self.contacts(scale)[1][3]] if self.along.any() else None
+            hit = self.hits(cap_index, scale, self.timed) & self.along[self.contacts(scale)[1][3]] if along else None
             plan = self.planner._choose(self.contacts(scale), hit, self.score, self.crop, scale, self.candidates)
             self._unhindered[key] = 0.0 if plan is None else plan.score
         return self._unhindered[key]
