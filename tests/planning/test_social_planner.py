@@ -96,6 +96,20 @@ def test_only_a_group_ahead_walking_the_robots_way_is_followed():
     assert planner.followed_group(_scene(*pair(0.5, 1.0)), alone, goal) is None  # two walkers, no group
 
 
+def test_following_ends_for_a_group_that_will_walk_into_the_slot():
+    planner = SocialPlanner(ConstantVelocityPredictor())
+    goal = np.array([15.0, 0.0])
+    followed = [track(1, (4.0, 0.5), (1.0, 0.0)), track(2, (4.0, 1.2), (1.0, 0.0))]  # slot (1, 0.85)
+    oncoming = lambda x, y: [track(3, (x, y), (-1.0, 0.0)), track(4, (x, y + 0.7), (-1.0, 0.0))]  # noqa: E731
+    groups = np.zeros((5, 5), bool)
+    groups[1:3, 1:3] = groups[3:5, 3:5] = True
+    assert planner.followed_group(_scene(*followed, *oncoming(10.0, 0.8)), groups, goal) is None  # 1 m apart at 4 s
+    assert planner.followed_group(_scene(*followed, *oncoming(10.0, 3.2)), groups, goal) is not None  # 2.7 m aside
+    assert planner.followed_group(_scene(*followed, *oncoming(14.0, 0.8)), groups, goal) is not None  # 5 m at 4 s
+    off = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(yield_distance=0.0))
+    assert off.followed_group(_scene(*followed, *oncoming(10.0, 0.8)), groups, goal) is not None
+
+
 def test_virtual_obstacles_where_people_will_be_and_between_group_members():
     planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(predicted_obstacles=True,
                                                                              group_space_obstacles=True))

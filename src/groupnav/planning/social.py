@@ -63,6 +63,12 @@ class SocialPlannerConfig:
     follow_lateral: float = 3.0  # m off the line to the goal
     follow_distance: float = 3.0  # m behind the group's centre (2 m pushes its members on)
     follow_min_speed: float = 0.6  # m/s; a slower group is passed, not followed (else the robot crawls)
+    # A group walking at the robot (within join_angle_deg of the opposite of the goal
+    # direction) that will pass within yield_distance of the slot (centres, constant
+    # velocity, over yield_horizon) ends the following: behind the followed group the robot
+    # walks straight into it once the two groups have passed each other. 0 turns it off.
+    yield_distance: float = 2.0  # m
+    yield_horizon: float = 4.0  # s
     # The scan shows where people are, not where they go, nor the space a group holds.
     # Optionally the local planner also treats as obstacles each pedestrian's predicted
     # path over obstacle_horizon and the segments between members of one group (now and
@@ -224,6 +230,12 @@ class SocialPlanner:
         best = np.flatnonzero(ok)[np.argmin(ahead[ok])]
         heading = velocity[best] / speed[best]
         slot = centre[best] - heading * c.follow_distance
+        oncoming = (sizes >= 2) & (speed >= c.follow_min_speed) & (cos_angle <= -np.cos(np.deg2rad(c.join_angle_deg)))
+        if c.yield_distance > 0 and oncoming.any():
+            gap, closing = centre[oncoming] - slot, velocity[oncoming] - velocity[best]
+            t = np.clip(-(gap * closing).sum(1) / np.maximum((closing ** 2).sum(1), 1e-9), 0.0, c.yield_horizon)
+            if (np.linalg.norm(gap + closing * t[:, None], axis=1) < c.yield_distance).any():
+                return None
         return np.flatnonzero(labels == best) + 1, slot + velocity[best] * self.pred_len * STEP, slot
 
     def virtual_obstacles(self, now: np.ndarray, scene_paths: np.ndarray,
