@@ -10,6 +10,10 @@ a vectorisable float32 exp (Cephes' ``expf``: range reduction by ln 2, a degree-
 polynomial, the power of two built in the exponent bits; within 2 ulp of the exact
 exp on the clamped range), which is what lets the compiler run the loop in SIMD.
 
+In ``planning/local/planner.py`` the time-aware blocking of a crowded cycle (which of up to
+a million contacts of walkers' predicted discs and group space lie in their windows) is
+one pass per speed cap and scale.
+
 In ``groups/fast.py`` the pair features of a fully observed scene (about 50 numpy
 calls on (T, pairs) arrays) and the RBF SVM are one compiled loop over the pairs in the
 classifier's gate.
@@ -302,6 +306,21 @@ if AVAILABLE:
             out[q] = total
 
 
+    @_jit
+    def timed_block_counts(key, arc, point, lo, hi, include, counts):
+        """counts[key[q]] += 1 for every timed contact q (``LocalPlanner._contacts``) of an
+        included point whose first-contact arc lies in that point's window [lo, hi]: the
+        local planner's ``_timed_hits`` and the bincount of ``_choose`` in one pass, without
+        the temporaries (in a crowd a cycle has up to a million such contacts, read again at
+        every speed cap and scale)."""
+        for q in range(key.shape[0]):
+            p = point[q]
+            if include[p]:
+                a = arc[q]
+                if a >= lo[p] and a <= hi[p]:
+                    counts[key[q]] += 1
+
+
 def warm_up() -> None:
     """Compile (and cache on disk) every kernel by running the one-scene fast paths once on
     a small random scene: numba compiles at first call, 10–20 s on a 2-core machine."""
@@ -314,6 +333,8 @@ def warm_up() -> None:
     obs = np.cumsum(rng.normal(0, 0.3, size=(1, 4, 8, 2)), axis=2)
     mask, goals = np.ones((1, 4), bool), obs[:, :, -1] + 1
     scene_same_group(obs[0])
+    one = np.zeros(1, np.int64)
+    timed_block_counts(one, np.zeros(1, np.uint8), one, np.zeros(1), np.ones(1), np.ones(1, bool), one.copy())
     for model in ("sgan-p", "group-navigan", "navigan"):
         torch.manual_seed(0)
         predictor = GeneratorPredictor(model, build_networks(model_config(model))[0], fast=True)

@@ -341,3 +341,30 @@ def test_people_min_score_along_deg_overtakes_a_slow_walker_going_the_robots_way
     behind, past = plans[0.0], plans[45.0]
     assert behind.speed_cap < 1.0 and abs(behind.path[-1, 1]) < 0.1
     assert past.speed_cap == 1.0 and abs(past.path[-1, 1]) > 0.5
+
+
+def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(monkeypatch):
+    from groupnav import kernels
+    from groupnav.nav.loop import TIME_AWARE_LOCAL
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba not installed (pip install groupnav[fast])")
+    # eight walkers in two groups crossing the robot's way at random, some going its way
+    # (the overtaking option's point mask), group space and both passes in play
+    rng = np.random.default_rng(3)
+    start, vel = rng.uniform([2.0, -3.0], [7.0, 3.0], size=(8, 2)), rng.normal(0.0, 0.8, size=(8, 2))
+
+    def people(t):
+        return start + vel * t, vel
+
+    def scan(t):
+        return np.vstack([body(p) for p in people(t)[0]])
+
+    config = replace(TIME_AWARE_LOCAL, people_min_score_along_deg=45.0)
+    poses = {}
+    for compiled in (True, False):
+        monkeypatch.setattr(kernels, "AVAILABLE", compiled)
+        poses[compiled] = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=12, config=config,
+                                people=people, groups=np.array([[0, 1], [1, 2], [3, 4]]))
+    assert np.hypot(*poses[True][-1, :2]) > 3.0  # it drove through them
+    np.testing.assert_array_equal(poses[True], poses[False])

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from groupnav import kernels
 from groupnav.data.windows import ragged_arange
 from groupnav.errors import GroupnavError
 from groupnav.planning.geometry import points_along
@@ -214,7 +215,7 @@ class LocalPlanner:
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
             for cap_index, cap in enumerate(c.people_speeds):  # stopping only where people_speeds lists 0
                 for scale in c.scales:
-                    plan = self._choose(scene.contacts(scale), scene.hits(cap_index, scale, upto), scene.score,
+                    plan = self._choose(scene.contacts(scale), scene.blocked(cap_index, scale, upto), scene.score,
                                         scene.crop, scale, scene.candidates)
                     if plan is None:
                         continue
@@ -386,9 +387,9 @@ class LocalPlanner:
 
     def _contacts(self, obstacles, timed, crop, scale, candidates, furthest=0.0) -> tuple[np.ndarray, tuple]:
         """Blocking counts (R, 343) of the plain points (all but the last ``timed``) up to
-        ``crop``, and every (candidate rotation, path, first-contact arc in arc_resolution
-        units, index among them) of the ``timed`` points at the end within the clearance,
-        first contact up to ``furthest`` (m)."""
+        ``crop``, and every (candidate rotation · 343 + path, first-contact arc in
+        arc_resolution units, index among them) of the ``timed`` points at the end within the
+        clearance, first contact up to ``furthest`` (m)."""
         c, lib = self.config, self.library
         rot = self.rotations[candidates]
         index = np.flatnonzero(np.hypot(obstacles[:, 0], obstacles[:, 1]) <= crop + c.library.clearance * scale)
@@ -407,19 +408,17 @@ class LocalPlanner:
         keep = plain & (arc <= crop_q)
         counts = np.bincount(rows[keep] * lib.num_paths + path[keep], minlength=len(rot) * lib.num_paths)
         rest = ~plain & (arc <= np.ceil(furthest / (scale * c.library.arc_resolution)))
-        return counts.reshape(len(rot), lib.num_paths), (rows[rest], path[rest], arc[rest],
+        return counts.reshape(len(rot), lib.num_paths), (rows[rest] * lib.num_paths + path[rest], arc[rest],
                                                          point[rest] - (len(obstacles) - timed))
 
-    def _choose(self, contacts, hit, score, crop, scale, candidates) -> LocalPlan | None:
-        """The best path given the ``contacts`` of plain and timed points, of which the timed
-        ones in ``hit`` (``_timed_hits``; None: none) block, and every path's ``score``
-        (``_scores``); None when no free path scores."""
-        c, lib = self.config, self.library
-        counts, (rows, path, _, _) = contacts
-        if hit is not None and hit.any():  # one timed point blocks
-            counts = counts + c.points_to_block * np.bincount(rows[hit] * lib.num_paths + path[hit],
-                                                              minlength=counts.size).reshape(counts.shape)
-        free = counts < c.points_to_block  # (R, 343)
+    def _choose(self, contacts, blocked, score, crop, scale, candidates) -> LocalPlan | None:
+        """The best path given the ``contacts`` of plain points, the paths that timed points
+        ``blocked`` ((R, 343) counts, ``_TimedScene.blocked``; None: none) and every path's
+        ``score`` (``_scores``); None when no free path scores."""
+        c = self.config
+        free = contacts[0] < c.points_to_block  # (R, 343)
+        if blocked is not None:
+            free &= blocked == 0  # one timed point blocks
         if not free.any():
             return None
         score = score * free
@@ -430,15 +429,20 @@ class LocalPlanner:
         return replace(self._segment(int(best_rot), int(best_group), crop, scale, candidates, int(free.sum())),
                        score=float(group_score[best_rot, best_group]))
 
-    def _timed_hits(self, contacts, covered, crop, scale) -> np.ndarray:
-        """Which timed contacts lie within their point's window about the arc the robot has
-        ``covered`` (m) by the point's time."""
+    def _timed_window(self, covered, crop, scale) -> tuple[np.ndarray, np.ndarray]:
+        """Per timed point, the window of first-contact arcs (arc_resolution units, inclusive)
+        about the arc the robot has ``covered`` (m) by the point's time."""
         c = self.config
-        _, (_, _, arc, k) = contacts
         unit = scale * c.library.arc_resolution
         before = max(c.people_arc_before, 2 * c.library.clearance * scale)
         lo = np.floor(np.maximum(covered - before, 0.0) / unit)
         hi = np.minimum(np.ceil((covered + c.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
+        return lo, hi
+
+    def _timed_hits(self, contacts, covered, crop, scale) -> np.ndarray:
+        """Which timed contacts lie within their point's window (``_timed_window``)."""
+        _, (_, arc, k) = contacts
+        lo, hi = self._timed_window(covered, crop, scale)
         return (arc >= lo[k]) & (arc <= hi[k])
 
     def _scores(self, goal_dir, candidates) -> np.ndarray:
@@ -526,8 +530,8 @@ class _TimedScene:
         along = self.along.any()
         key = (cap_index if along else None, scale)  # without such walkers, one per scale
         if key not in self._unhindered:
-            hit = self.hits(cap_index, scale, self.timed) & self.along[self.contacts(scale)[1][3]] if along else None
-            plan = self.planner._choose(self.contacts(scale), hit, self.score, self.crop, scale, self.candidates)
+            blocked = self.blocked(cap_index, scale, self.along) if along else None
+            plan = self.planner._choose(self.contacts(scale), blocked, self.score, self.crop, scale, self.candidates)
             self._unhindered[key] = 0.0 if plan is None else plan.score
         return self._unhindered[key]
 
@@ -538,12 +542,28 @@ class _TimedScene:
         if key not in self._hits:
             self._hits[key] = self.planner._timed_hits(self.contacts(scale), self.covered[cap_index], self.crop, scale)
         hit = self._hits[key]
-        return hit if upto >= self.timed else hit & (self.contacts(scale)[1][3] < upto)
+        return hit if upto >= self.timed else hit & (self.contacts(scale)[1][2] < upto)
+
+    def blocked(self, cap_index: int, scale: float, upto: int | np.ndarray) -> np.ndarray:
+        """(R, 343) counts of the timed contacts that block at ``caps[cap_index]`` and
+        ``scale``, of the first ``upto`` timed points (or of those where ``upto`` is True)."""
+        include = upto if isinstance(upto, np.ndarray) else np.arange(self.timed) < upto
+        counts_size = self.score.size
+        contacts = self.contacts(scale)
+        if not kernels.AVAILABLE:
+            key, _, point = contacts[1]
+            hit = self.hits(cap_index, scale, self.timed) & include[point]
+            return np.bincount(key[hit], minlength=counts_size).reshape(self.score.shape)
+        key, arc, point = contacts[1]
+        lo, hi = self.planner._timed_window(self.covered[cap_index], self.crop, scale)
+        counts = np.zeros(counts_size, np.int64)
+        kernels.timed_block_counts(key, arc, point, lo, hi, include, counts)
+        return counts.reshape(self.score.shape)
 
     def crossing_keys(self, scale: float) -> np.ndarray:
         """Per timed contact of ``scale``: step · (R · 343) + rotation · 343 + path, so that
         one bincount gives which paths each time step's discs cross."""
         if scale not in self._keys:
-            counts, (rows, path, _, k) = self.contacts(scale)
-            self._keys[scale] = self.steps[k] * counts.size + rows * self.planner.library.num_paths + path
+            counts, (key, _, k) = self.contacts(scale)
+            self._keys[scale] = self.steps[k] * counts.size + key
         return self._keys[scale]
