@@ -87,6 +87,10 @@ class LocalPlannerConfig:
     # is held against (they are not crossing: the robot overtakes a slow one rather than
     # crawling behind him). 0: every walker is left out.
     people_min_score_along_deg: float = 0.0
+    # s: those walkers are kept in the comparison only once the robot has driven slower than
+    # people_slow_speed for this long (stuck behind someone slow), not at every cycle. 0: always.
+    people_min_score_along_after: float = 0.0
+    people_slow_speed: float = 0.6  # m/s
     people_fallback: str = "creep"  # or "latest-conflict", "clearance"
     people_fallback_speed: float = 0.3  # m/s, for "creep"
     people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
@@ -149,6 +153,7 @@ class LocalPlanner:
         self.rotation_weight = (1.0 + half - np.abs(np.arange(steps) - half)) / (1.0 + half)
         self.group_onehot = np.eye(self.library.group.max() + 1)[self.library.group]  # (343, 7)
         self.speed = 0.0
+        self.slow_time = 0.0  # s the robot has been slower than people_slow_speed (follow() counts it)
 
     def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None,
              groups: np.ndarray | None = None) -> LocalPlan:
@@ -240,6 +245,7 @@ class LocalPlanner:
         discs = len(points)
         heading = np.arctan2(vel[walking, 1], vel[walking, 0])
         along = np.abs(np.angle(np.exp(1j * (heading - goal_dir)))) < np.deg2rad(c.people_min_score_along_deg)
+        along &= self.slow_time >= c.people_min_score_along_after
         along = np.repeat(along, discs // len(heading))  # per disc point: K walkers × S steps × 7
         if len(pairs):
             space, space_steps = self._predicted_group_space(pos, vel, pairs)
@@ -470,6 +476,7 @@ class LocalPlanner:
         goal_dist = float(np.hypot(*goal))
         if plan.path is None or goal_dist < c.goal_tolerance:
             self.speed = 0.0
+            self.slow_time += dt
             return Command(0.0, 0.0)
         dist = np.hypot(plan.path[:, 0], plan.path[:, 1])
         ahead = np.flatnonzero(dist >= c.lookahead)
@@ -488,6 +495,7 @@ class LocalPlanner:
         else:
             target = top * max(0.0, 1.0 - excess / c.heading_slow_range)
             self.speed = float(np.clip(target, self.speed - c.accel * dt, self.speed + c.accel * dt))
+        self.slow_time = self.slow_time + dt if self.speed < c.people_slow_speed else 0.0
         return Command(self.speed, omega)
 
 
