@@ -343,6 +343,22 @@ def test_people_min_score_along_deg_overtakes_a_slow_walker_going_the_robots_way
     assert past.speed_cap == 1.0 and abs(past.path[-1, 1]) > 0.5
 
 
+def test_the_robot_overtakes_a_slow_walker_only_once_held_back_for_a_while():
+    # As above, with people_min_score_along_after = 2 s: at full speed the walker going its
+    # way still holds the robot back; after 2 s below people_slow_speed behind him it passes.
+    person, velocity, goal = np.array([[1.5, 0.0]]), np.array([[0.4, 0.0]]), np.array([6.0, 0.0])
+    planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=0.8, people_min_score_along_deg=45.0,
+                                              people_min_score_along_after=2.0))
+    planner.speed = 1.0
+    behind = planner.plan(body(person[0]), goal, (person, velocity))
+    assert behind.speed_cap < 1.0 and abs(behind.path[-1, 1]) < 0.1
+    for _ in range(25):  # 2.5 s at that cap, slowing to it from 1 m/s
+        planner.follow(behind, goal, 0.1)
+    assert planner.speed < planner.config.people_slow_speed and planner.slow_time >= 2.0
+    past = planner.plan(body(person[0]), goal, (person, velocity))
+    assert past.speed_cap == 1.0 and abs(past.path[-1, 1]) > 0.5
+
+
 def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(monkeypatch):
     from groupnav import kernels
     from groupnav.nav.loop import TIME_AWARE_LOCAL
@@ -360,7 +376,7 @@ def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(mo
     def scan(t):
         return np.vstack([body(p) for p in people(t)[0]])
 
-    config = replace(TIME_AWARE_LOCAL, people_min_score_along_deg=45.0)
+    config = replace(TIME_AWARE_LOCAL, people_min_score_along_after=0.0)
     poses = {}
     for compiled in (True, False):
         monkeypatch.setattr(kernels, "AVAILABLE", compiled)

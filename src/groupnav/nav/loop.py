@@ -57,10 +57,13 @@ class PlannerSpec:
 # horizon was chosen on, 0.08 → 0.055 over 200 held-out ones). The clearance fallback replaced
 # the latest conflict on 2026-12-16 too: that one drove on, capped at 1 m/s, beside people it was
 # about to touch (contacts 0.06 → 0 per episode over the same 200, 0.045 → 0.0125 over 400
-# held-out ones).
+# held-out ones). That night: after 2 s below 0.6 m/s, walkers going the robot's way no longer
+# hold it back (it overtakes a slow one): 3 of the 5 misses over 800 paired episodes reach the
+# goal, at one more intrusion; the rest differs by tenths of a second (docs/results/ablations.md).
 TIME_AWARE_LOCAL = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="clearance",
                                       group_space=True, people_min_score=0.8, people_speeds=(1.0, 0.6, 0.3, 0.0),
-                                      group_space_horizon=4.0)
+                                      group_space_horizon=4.0, people_min_score_along_deg=45.0,
+                                      people_min_score_along_after=2.0)
 
 
 PLANNERS: dict[str, PlannerSpec] = {
