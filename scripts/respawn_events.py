@@ -9,7 +9,8 @@ the episode trace is when it appeared. A contact (gap < 0 starts) or a group int
 touched; for an intrusion, the youngest member present) appeared less than ``--recent``
 seconds before, after the episode's start. ``--respawn-clearance`` overrides the
 scenario's (0.1 m was paper-6groups' before 2026-12-13, when groups could appear beside
-the robot: docs/navigation.md).
+the robot: docs/navigation.md). With --json every event is listed too, with where the
+robot was, its speed and whether it followed a group.
 """
 
 from __future__ import annotations
@@ -23,10 +24,13 @@ from groupnav.eval.navigation import contact_starts, event_starts, group_spaces,
 from groupnav.sim.scenario import load_scenario
 
 
-def events(trace, recent: float) -> list[dict]:
-    """Every contact start and intrusion entry, with the age (s) of the walkers involved."""
+def events(trace, recent: float, followed=None) -> list[dict]:
+    """Every contact start and intrusion entry, with the age (s) of the walkers involved, and
+    where the robot was, its speed and whether it followed a group (``followed``:
+    ``EpisodeResult.followed``) then."""
     present = np.isfinite(trace.ped_xy).all(-1)
     born = np.argmax(present, axis=0) * trace.dt  # s, per walker column
+    speed = np.hypot(*np.gradient(trace.robot_xy, trace.dt, axis=0).T)
     rows = []
     for t, j in zip(*np.nonzero(contact_starts(robot_gaps(trace)))):
         rows.append({"kind": "contact", "t": float(t * trace.dt), "group": int(trace.ped_group[j]),
@@ -39,6 +43,11 @@ def events(trace, recent: float) -> list[dict]:
                      "age": float(t * trace.dt - born[youngest]), "respawned": bool(born[youngest] > 0)})
     for r in rows:
         r["recent"] = r["respawned"] and r["age"] < recent
+        k = round(r["t"] / trace.dt)
+        r["robot"] = trace.robot_xy[k].round(2).tolist()
+        r["robot_speed"] = round(float(speed[k]), 2)
+        if followed is not None:
+            r["following"] = bool(len(followed[k]))
     return rows
 
 
@@ -61,7 +70,7 @@ def main() -> None:
         scenario = replace(scenario, respawn_clearance=args.respawn_clearance)
     rows = []
     for seed, result in episodes(scenario, args.planner, args.seed, args.episodes, args.set):
-        rows += [{"seed": seed, **r} for r in events(result.trace, args.recent)]
+        rows += [{"seed": seed, **r} for r in events(result.trace, args.recent, result.followed)]
     out = {"scenario": scenario.name, "respawn_clearance": scenario.respawn_clearance, "planner": args.planner,
            "summary": summary(rows, args.episodes), "events": rows}
     print_report(out, args.json)

@@ -10,9 +10,9 @@ a vectorisable float32 exp (Cephes' ``expf``: range reduction by ln 2, a degree-
 polynomial, the power of two built in the exponent bits; within 2 ulp of the exact
 exp on the clamped range), which is what lets the compiler run the loop in SIMD.
 
-In ``planning/local/planner.py`` the time-aware blocking of a crowded cycle (which of up to
-a million contacts of walkers' predicted discs and group space lie in their windows) is
-one pass per speed cap and scale.
+In ``planning/local/planner.py`` the time-aware blocking of a crowded cycle (which contacts
+of walkers' predicted discs and group space, at every candidate rotation, lie in their
+windows) is one pass per speed cap and scale.
 
 In ``groups/fast.py`` the pair features of a fully observed scene (about 50 numpy
 calls on (T, pairs) arrays) and the RBF SVM are one compiled loop over the pairs in the
@@ -310,9 +310,9 @@ if AVAILABLE:
     def timed_block_counts(key, arc, point, lo, hi, include, counts):
         """counts[key[q]] += 1 for every timed contact q (``LocalPlanner._contacts``) of an
         included point whose first-contact arc lies in that point's window [lo, hi]: the
-        local planner's ``_timed_hits`` and the bincount of ``_choose`` in one pass, without
-        the temporaries (in a crowd a cycle has up to a million such contacts, read again at
-        every speed cap and scale)."""
+        local planner's ``_timed_hits`` and the bincount of ``_TimedScene.blocked`` in one
+        pass, without the temporaries (a crowded cycle reads every contact again at each
+        speed cap and scale)."""
         for q in range(key.shape[0]):
             p = point[q]
             if include[p]:

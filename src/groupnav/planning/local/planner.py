@@ -218,9 +218,10 @@ class LocalPlanner:
         c = self.config
         first = None
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
+            include = np.arange(scene.timed) < upto
             for cap_index, cap in enumerate(c.people_speeds):  # stopping only where people_speeds lists 0
                 for scale in c.scales:
-                    plan = self._choose(scene.contacts(scale), scene.blocked(cap_index, scale, upto), scene.score,
+                    plan = self._choose(scene.contacts(scale), scene.blocked(cap_index, scale, include), scene.score,
                                         scene.crop, scale, scene.candidates)
                     if plan is None:
                         continue
@@ -552,19 +553,15 @@ class _TimedScene:
         hit = self._hits[key]
         return hit if upto >= self.timed else hit & (self.contacts(scale)[1][2] < upto)
 
-    def blocked(self, cap_index: int, scale: float, upto: int | np.ndarray) -> np.ndarray:
+    def blocked(self, cap_index: int, scale: float, include: np.ndarray) -> np.ndarray:
         """(R, 343) counts of the timed contacts that block at ``caps[cap_index]`` and
-        ``scale``, of the first ``upto`` timed points (or of those where ``upto`` is True)."""
-        include = upto if isinstance(upto, np.ndarray) else np.arange(self.timed) < upto
-        counts_size = self.score.size
-        contacts = self.contacts(scale)
+        ``scale``, of the timed points where ``include`` (timed,) is True."""
+        key, arc, point = self.contacts(scale)[1]
         if not kernels.AVAILABLE:
-            key, _, point = contacts[1]
             hit = self.hits(cap_index, scale, self.timed) & include[point]
-            return np.bincount(key[hit], minlength=counts_size).reshape(self.score.shape)
-        key, arc, point = contacts[1]
+            return np.bincount(key[hit], minlength=self.score.size).reshape(self.score.shape)
         lo, hi = self.planner._timed_window(self.covered[cap_index], self.crop, scale)
-        counts = np.zeros(counts_size, np.int64)
+        counts = np.zeros(self.score.size, np.int64)
         kernels.timed_block_counts(key, arc, point, lo, hi, include, counts)
         return counts.reshape(self.score.shape)
 
