@@ -107,6 +107,33 @@ def test_nav_table_runs_resumes_and_writes_the_report(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["results"]["tiny"]["cv"]["fingerprint"] != first["cv"]["fingerprint"]
 
 
+def test_nav_table_reruns_summaries_of_other_code_unless_told(tmp_path, capsys, monkeypatch):
+    import groupnav.nav.experiments as experiments
+    import groupnav.nav.table as table
+
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text(
+        'name = "tiny"\nduration = 1.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
+        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
+    )
+    args = ["nav", "table", "--episodes", "1", "--planners", "direct", "--scenarios", str(scenario),
+            "--out", str(tmp_path / "runs"), "--doc", str(tmp_path / "nav.md"), "--json"]
+    assert main(args) == 0
+    summary = tmp_path / "runs" / "tiny_direct_summary.json"
+    old_code = json.loads(summary.read_text())["code"]
+    assert old_code == experiments.code_digest() and "| direct (1, 0) |" in (tmp_path / "nav.md").read_text()
+    for module in (experiments, table):  # as if the package's sources had changed since
+        monkeypatch.setattr(module, "code_digest", lambda: "0123456789abcdef")
+    stamp = summary.stat().st_mtime_ns
+    assert main(args + ["--any-code"]) == 0  # kept, and the report says it is other code's
+    assert summary.stat().st_mtime_ns == stamp
+    assert f"| direct (1, 0) † {old_code} |" in (tmp_path / "nav.md").read_text()
+    assert main(args) == 0  # run again
+    assert json.loads(summary.read_text())["code"] == "0123456789abcdef"
+    assert "| direct (1, 0) |" in (tmp_path / "nav.md").read_text()
+    capsys.readouterr()
+
+
 def test_fingerprint_holds_what_differs_from_the_defaults():
     from groupnav.nav.experiments import fingerprint
     from groupnav.planning.local import LocalPlannerConfig

@@ -99,7 +99,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
     planners = parse_planners(args.planners)
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     results = sweep(planners, scenarios, args.episodes, args.seed, args.workers, Path(args.out),
-                    progress=not args.json, backend=args.backend)
+                    progress=not args.json, backend=args.backend, any_code=args.any_code)
     command = "groupnav nav table " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else "groupnav nav table"
     text = render(results, command.strip())
     if args.doc:
@@ -149,7 +149,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     table.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
     table.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib; -1: all cores)")
     table.add_argument("--backend", default="loky", choices=BACKENDS, help="joblib backend, as for nav run")
-    table.add_argument("--out", default="runs/nav_table", help="summaries kept here; complete ones are reused")
+    table.add_argument("--out", default="runs/nav_table",
+                       help="summaries kept here; complete ones of this configuration and code are reused")
+    table.add_argument("--any-code", action="store_true",
+                       help="reuse complete summaries run by other code too (the report marks them)")
     table.add_argument("--doc", default="docs/results/navigation.md", help="markdown report ('' for none)")
     table.add_argument("--json", action="store_true", help="print the summaries as JSON")
     table.set_defaults(func=_cmd_table)

@@ -7,6 +7,7 @@ import hashlib
 import json
 import traceback
 from dataclasses import asdict, fields, is_dataclass, replace
+from functools import cache
 from pathlib import Path
 
 from joblib import Parallel, delayed, parallel_config
@@ -82,11 +83,23 @@ def _changed(config) -> dict:
             if is_dataclass(value := getattr(config, f.name)) or value != getattr(defaults, f.name)}
 
 
+@cache
+def code_digest() -> str:
+    """A digest of the groupnav package's Python sources. A summary records it beside its
+    fingerprint: a new default or a changed algorithm leaves the fingerprint as it was (which
+    keeps it comparable across versions) but not this."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
 def fingerprint(scenario: Scenario, config: NavConfig) -> str:
     """A digest of everything an episode is run from but its seed and the code: the scenario,
     the navigation configuration (what differs from the defaults), the planner's own local
     planner filled in, and the bytes of the predictor's weights (shipped or given) where it
-    has any. Two runs with the same fingerprint differ only if the code does."""
+    has any. Two runs with the same fingerprint differ only if the code does (`code_digest`)."""
     local = config.local or planner_local_config(config.planner)
     parts = {"scenario": asdict(scenario), "nav": _changed(replace(config, local=local))}
     predictor = PLANNERS[config.planner].predictor
@@ -117,6 +130,7 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
         "episodes": episodes,
         "seed": seed,
         "fingerprint": fingerprint(scenario, config),
+        "code": code_digest(),
         "failed_episodes": sum(r["status"] != "ok" for r in records),
         "metrics": summarise(records),
     }

@@ -2,8 +2,9 @@
 
 Each (scenario, planner) summary is kept in the run folder as ``nav run --out``
 writes it, and reused when it holds the asked episodes and seed and was run from
-the same scenario and configuration (its fingerprint), so an interrupted sweep
-resumes and the report can be re-rendered without running.
+the same scenario, configuration (its fingerprint) and code (its code digest), so
+an interrupted sweep resumes and the report can be re-rendered without running.
+With ``any_code`` a summary of other code is reused too, and the report marks it.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from groupnav.nav.experiments import fingerprint, run_experiment
+from groupnav.nav.experiments import code_digest, fingerprint, run_experiment
 from groupnav.nav.loop import NavConfig
 from groupnav.sim.scenario import load_scenario
 
@@ -23,8 +24,8 @@ RATIOS = {"collisions_per_episode": 5.0, "group_intrusions_per_episode": 10.0, "
 
 
 def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, workers: int, out: Path,
-          progress: bool = True, backend: str = "loky") -> dict[str, dict[str, dict]]:
-    """Summaries by scenario and planner, running only the missing ones."""
+          progress: bool = True, backend: str = "loky", any_code: bool = False) -> dict[str, dict[str, dict]]:
+    """Summaries by scenario and planner, running only the missing or stale ones."""
     results: dict[str, dict[str, dict]] = {}
     for name in scenarios:
         scenario = load_scenario(name)
@@ -32,7 +33,8 @@ def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, w
             path = out / f"{scenario.name}_{planner}_summary.json"
             summary = json.loads(path.read_text()) if path.is_file() else None
             if (summary is None or summary.get("episodes") != episodes or summary.get("seed") != seed
-                    or summary.get("fingerprint") != fingerprint(scenario, NavConfig(planner=planner))):
+                    or summary.get("fingerprint") != fingerprint(scenario, NavConfig(planner=planner))
+                    or not (any_code or summary.get("code") == code_digest())):
                 summary = run_experiment(scenario, planner, episodes, seed, workers, out, progress, backend=backend)
             results.setdefault(scenario.name, {})[planner] = summary
     return results
@@ -59,7 +61,9 @@ def render(results: dict[str, dict[str, dict]], command: str) -> str:
              "`seed` … `seed + episodes − 1`); `failed` counts episodes whose planner raised "
              "(recorded, not crashed). The ratio columns divide `direct`'s mean by the planner's "
              "(higher is better; the targets for `group-navigan` are ≥ 5× collisions, ≥ 10× intrusions, "
-             "≥ 5× disturbance); `time` is the planner's time to goal over `direct`'s.", ""]
+             "≥ 5× disturbance); `time` is the planner's time to goal over `direct`'s. "
+             f"Code digest: `{code_digest()}` (`groupnav.nav.experiments.code_digest`); a row marked † "
+             "was run by other code (`--any-code`), its digest after the mark.", ""]
     for scenario, by_planner in results.items():
         lines += [f"## {scenario}", "",
                   "| planner (episodes, failed) | " + " | ".join(SHOWN) + " | collisions ÷ | intrusions ÷ "
@@ -74,7 +78,8 @@ def render(results: dict[str, dict[str, dict]], command: str) -> str:
                 ratios = [_ratio(d[k], m[k]) for k in RATIOS]
                 t, t0 = m["time_to_goal"]["mean"], d["time_to_goal"]["mean"]
                 ratios.append("—" if t is None or not t0 else f"{t / t0:.2f}")
-            lines.append(f"| {planner} ({s['episodes']}, {s['failed_episodes']}) | "
+            stale = "" if s.get("code") == code_digest() else f" † {s.get('code', 'unrecorded')}"
+            lines.append(f"| {planner} ({s['episodes']}, {s['failed_episodes']}){stale} | "
                          + " | ".join(_cell(m[k]) for k in SHOWN) + " | " + " | ".join(ratios) + " |")
         lines.append("")
     return "\n".join(lines)
