@@ -1,12 +1,13 @@
 """Choose each split's shipped model among training seeds on validation; show every candidate's test figures.
 
-Usage: python scripts/select_seeds.py CKPT [CKPT ...] [--install DIR] [--json]
+Usage: python scripts/select_seeds.py CKPT [CKPT ...] [--install] [--json]
 
 Each CKPT is a ``best.pt`` of ``groupnav predict train`` (a shipped weights file is one). Per model
 and split the choice is the lowest best-of-20 scene-min ADE on the split's validation files, as
-recorded in the checkpoint. The test figures (``groupnav predict eval``'s: K = 20, seed 0) are
-printed for every candidate so that the spread over seeds is visible; they play no part in the
-choice. ``--install DIR`` copies each chosen file to ``DIR/MODEL_SPLIT_OBS_PRED.pt`` (atomically).
+recorded in the checkpoint. The test figures (``groupnav predict eval``'s: K = 20, seed 0, the
+oracle goal for goal-conditioned models, as in their validation) are printed for every candidate
+so that the spread over seeds is visible; they play no part in the choice. ``--install`` copies
+each chosen file over the package's shipped weights (atomically).
 """
 
 from __future__ import annotations
@@ -18,19 +19,22 @@ import shutil
 import sys
 from pathlib import Path
 
-import torch
-
 from groupnav.data.windows import WindowConfig
+from groupnav.errors import GroupnavError
 from groupnav.eval.tables import evaluate_split
+from groupnav.predict.checkpoint import load_checkpoint
+from groupnav.predict.registry import model_spec, shipped_weights
 
 
 def candidate(path: Path) -> dict:
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = load_checkpoint(path)
         protocol, config = state["data_protocol"], state["train_config"]
         val = state["metrics"]["val"]["scene_min"]
-    except (OSError, RuntimeError, KeyError, TypeError) as exc:
-        sys.exit(f"{path}: not a training checkpoint with validation metrics ({type(exc).__name__}: {exc})")
+    except GroupnavError as exc:
+        sys.exit(str(exc))
+    except (KeyError, TypeError) as exc:
+        sys.exit(f"{path}: a checkpoint without validation metrics ({type(exc).__name__}: {exc})")
     return {"path": str(path), "model": state["model_type"], "split": protocol["split"],
             "obs_len": protocol["obs_len"], "pred_len": protocol["pred_len"], "seed": config.get("seed"),
             "iteration": state["iteration"], "val": {"ade": val["ade"], "fde": val["fde"]}}
@@ -43,7 +47,7 @@ def _mean(figures: list[dict]) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoints", nargs="+", type=Path)
-    parser.add_argument("--install", type=Path, help="copy each chosen checkpoint into this weights folder")
+    parser.add_argument("--install", action="store_true", help="copy each chosen checkpoint over the shipped one")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     groups: dict[tuple, list[dict]] = {}
@@ -53,14 +57,15 @@ def main() -> None:
     chosen = []
     for (model, split, obs_len, pred_len), cands in groups.items():
         for c in cands:
-            test = evaluate_split(model, split, WindowConfig(obs_len=obs_len, pred_len=pred_len), 20, 0, "none",
+            goal = "oracle" if model_spec(model).uses_goals else "none"
+            test = evaluate_split(model, split, WindowConfig(obs_len=obs_len, pred_len=pred_len), 20, 0, goal,
                                   checkpoint=c["path"])
             c["test"] = {k: test[k] for k in ("scene_min", "per_ped", "k1")}
         best = min(cands, key=lambda c: c["val"]["ade"])
         best["chosen"] = True
         chosen.append(best)
-        if args.install is not None:
-            target = args.install / f"{model}_{split}_{obs_len}_{pred_len}.pt"
+        if args.install:
+            target = shipped_weights(model, split, obs_len, pred_len)
             if Path(best["path"]).resolve() != target.resolve():
                 tmp = target.with_suffix(".tmp")
                 shutil.copyfile(best["path"], tmp)
