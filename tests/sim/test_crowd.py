@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from groupnav.perception.types import point_segment_distance
+from groupnav.sim.crowd import SocialForceParams, interaction_terms
 from groupnav.sim.robot import Command
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, SpeedDist
 from groupnav.sim.world import World
@@ -138,3 +139,19 @@ def test_respawn_waits_for_the_robot_to_be_clear_and_the_counterfactual_replays_
     ghost = replace(base, respawn_clearance=4.0, robot=replace(base.robot, visible=False))
     assert _respawn_steps(World(ghost, respawn_ghost=np.array(robot)))[0] == waited[0]
     assert _respawn_steps(World(ghost))[0] == instant[0]  # no ghost: the invisible robot holds nothing up
+
+
+def test_interaction_slows_and_turns_a_walker_most_for_a_body_it_closes_on():
+    """A walker at 1.2 m/s toward +x and a body 1.5 m ahead, a hair to its left: pushed back and
+    to the right; less from a body walking along with it, and less from farther away."""
+    p = SocialForceParams()
+
+    def force(distance: float, body_vx: float) -> np.ndarray:
+        e = np.array([distance, 0.01]) / np.hypot(distance, 0.01)
+        tx, ty, slow, turn = interaction_terms(e[0], e[1], np.hypot(distance, 0.01), 1.2 - body_vx, 0.0, p)
+        return p.ped_factor * (-slow * np.array([tx, ty]) + turn * np.array([-ty, tx]))
+
+    standing = force(1.5, 0.0)
+    assert standing[0] < 0 and standing[1] < 0
+    assert np.linalg.norm(force(1.5, 1.2)) < 0.2 * np.linalg.norm(standing)
+    assert np.linalg.norm(force(3.0, 0.0)) < 0.5 * np.linalg.norm(standing)

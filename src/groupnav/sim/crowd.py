@@ -57,6 +57,28 @@ class SocialForceParams:
     projection_iterations: int = 8
 
 
+def interaction_terms(ex: np.ndarray, ey: np.ndarray, dist: np.ndarray, dvx: np.ndarray, dvy: np.ndarray,
+                      p: SocialForceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The Moussaïd 2009 interaction of walker i with a body j, elementwise over any shape:
+    ``e = (ex, ey)`` the unit vector from i to j, ``dist`` their centre distance and
+    ``dv = v_i - v_j``. Returns the unit direction ``t`` (tx, ty) and the slow-down and signed
+    turn magnitudes (in units of ``ped_factor``): the force on i is
+    ``ped_factor * (-slow * t + turn * n_t)``, ``n_t = (-ty, tx)``."""
+    tx = p.ped_lambda * dvx + ex
+    ty = p.ped_lambda * dvy + ey
+    dlen = np.maximum(np.sqrt(tx * tx + ty * ty), 1e-6)
+    tx /= dlen
+    ty /= dlen
+    theta = np.arctan2(ex * ty - ey * tx, ex * tx + ey * ty)
+    b = p.ped_gamma * dlen
+    base = -dist / b
+    bt2 = (b * theta) ** 2
+    slow = np.exp(base - p.ped_n_prime**2 * bt2)
+    turn = np.exp(base - p.ped_n**2 * bt2)
+    turn = np.where(theta > 0, turn, -turn)
+    return tx, ty, slow, turn
+
+
 @dataclass
 class Agents:
     """Agents that exert forces on the crowd but are not moved by it (the robot)."""
@@ -146,19 +168,8 @@ class Crowd:
         inv = 1.0 / np.maximum(dist, 1e-9)
         ex, ey = dx * inv, dy * inv
 
-        # Moussaïd 2009 pedestrian interaction
-        tx = p.ped_lambda * (vel[:, 0:1] - src_v[None, :, 0]) + ex
-        ty = p.ped_lambda * (vel[:, 1:2] - src_v[None, :, 1]) + ey
-        dlen = np.maximum(np.sqrt(tx * tx + ty * ty), 1e-6)
-        tx /= dlen
-        ty /= dlen
-        theta = np.arctan2(ex * ty - ey * tx, ex * tx + ey * ty)
-        b = p.ped_gamma * dlen
-        base = -dist / b
-        bt2 = (b * theta) ** 2
-        slow = np.exp(base - p.ped_n_prime**2 * bt2)
-        turn = np.exp(base - p.ped_n**2 * bt2)
-        turn = np.where(theta > 0, turn, -turn)
+        tx, ty, slow, turn = interaction_terms(ex, ey, dist, vel[:, 0:1] - src_v[None, :, 0],
+                                               vel[:, 1:2] - src_v[None, :, 1], p)
         # contact spring on the gap, folded into the same sums
         gap = dist - rad[:, None] - src_r[None, :]
         self._gaps = gap[:, :n]  # kept so that the projection can skip pairs that cannot touch
