@@ -36,8 +36,7 @@ import numpy as np
 from _episodes import print_report
 from tqdm import tqdm
 
-from groupnav.eval.navigation import episode_metrics
-from groupnav.nav.loop import _counterfactual, _trace
+from groupnav.nav.loop import score_records
 from groupnav.sim.crowd import SocialForceParams, interaction_terms
 from groupnav.sim.robot import Command
 from groupnav.sim.scenario import Scenario, load_scenario
@@ -105,14 +104,15 @@ def plan_path(scenario: Scenario, start: np.ndarray, pos: np.ndarray, vel: np.nd
     reach = rs.max_speed * layer / cell
     r = int(math.floor(reach))
     offsets = np.array([(i, j) for i in range(-r, r + 1) for j in range(-r, r + 1) if i * i + j * j <= reach**2])
-    cost = np.full((nx, ny), np.inf)
-    cost[tuple(np.round((start - lo) / cell).astype(int))] = 0.0
+    start_cell = tuple(np.round((start - lo) / cell).astype(int))
     goal_cells = np.linalg.norm(grid - np.array(rs.goal), axis=-1) <= 0.3 - 1e-6
+    if goal_cells[start_cell]:
+        return start[None], 0.0
+    cost = np.full((nx, ny), np.inf)
+    cost[start_cell] = 0.0
     choice = np.zeros((layers, nx, ny), np.int8)
     sub = np.linspace(0, per_layer, search.samples, endpoint=False).astype(int) + per_layer // (2 * search.samples)
     best, best_layer, best_cell = np.inf, None, None
-    if goal_cells[tuple(np.round((start - lo) / cell).astype(int))]:
-        return start[None], 0.0
     for k in range(layers):
         new = np.full_like(cost, np.inf)
         for m, (i, j) in enumerate(offsets):
@@ -189,10 +189,7 @@ def run_clairvoyant(scenario: Scenario, seed: int, deadline: float, replan: floa
         if world.robot_at_goal():
             break
     records.append(world.ground_truth())
-    trace = _trace(records, world.dt, world.robot.limits.radius, world.robot_goal.copy())
-    ids = np.unique(np.concatenate([r.ids for r in records]))
-    trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids, trace.robot_xy)
-    m = episode_metrics(trace)
+    trace, m = score_records(scenario, seed, records, world.robot.limits.radius, world.robot_goal.copy())
     speed = np.linalg.norm(np.diff(trace.robot_xy, axis=0), axis=1) / trace.dt
     return {"seed": seed, "planned": True, "plans": len(forces), "first_plan_force_integral": forces[0],
             "still_time_frac": float((speed < 0.1).mean()),

@@ -244,6 +244,18 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
     return xy
 
 
+def score_records(scenario: Scenario, seed: int, records: list[GroundTruth], robot_radius: float, goal: np.ndarray,
+                  counterfactual: bool = True) -> tuple[EpisodeTrace, dict]:
+    """The trace of an episode's ground truth (one record per step) and its metrics, with the
+    robot-free counterfactual of the same seed unless ``counterfactual`` is false."""
+    trace = _trace(records, scenario.dt, robot_radius, goal)
+    if counterfactual:
+        ids = np.unique(np.concatenate([r.ids for r in records]))
+        trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids,
+                                                     trace.robot_xy)
+    return trace, episode_metrics(trace)
+
+
 def run_episode(scenario: Scenario, seed: int, config: NavConfig = NavConfig(),
                 on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
     """One episode; ``on_step`` receives a :class:`StepRecord` every simulator step. The
@@ -326,12 +338,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
             waypoints.append(np.asarray(waypoint, float))
             followed.append(followed[-1])
             break
-    trace = _trace(records, world.dt, world.robot.limits.radius, goal)
-    if config.counterfactual:
-        ids = np.unique(np.concatenate([r.ids for r in records]))
-        trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids,
-                                                     trace.robot_xy)
-    metrics = episode_metrics(trace)
+    trace, metrics = score_records(scenario, seed, records, world.robot.limits.radius, goal, config.counterfactual)
     timing = {k: 1e3 * v / max(steps, 1) for k, v in cost.items()}
     timing["stack_ms_per_step"] = sum(timing.values())
     timing["stack_ms_median"] = 1e3 * float(np.median(per_step)) if per_step else 0.0
