@@ -37,13 +37,11 @@ from _episodes import print_report
 from tqdm import tqdm
 
 from groupnav.nav.loop import score_records
-from groupnav.sim.crowd import SocialForceParams, interaction_terms
+from groupnav.planning.spacetime import robot_force
+from groupnav.sim.crowd import SocialForceParams
 from groupnav.sim.robot import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
-
-
-CROWDING = 1e3  # m/s², far above any force the robot can exert from outside the margin
 
 
 def robot_free_future(world: World, steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -57,22 +55,6 @@ def robot_free_future(world: World, steps: int) -> tuple[np.ndarray, np.ndarray]
         vel.append(ahead.crowd.vel.copy())
         ahead.step(Command(0.0, 0.0))
     return np.array(pos), np.array(vel)
-
-
-def robot_force(robot_xy: np.ndarray, robot_v: np.ndarray, ped_xy: np.ndarray, ped_v: np.ndarray,
-                ped_r: np.ndarray, robot_r: float, margin: float, params: SocialForceParams) -> np.ndarray:
-    """Summed magnitude of the force a robot at ``robot_xy`` (..., 2) moving at ``robot_v``
-    (..., 2) exerts on the walkers (N, 2), in m/s², plus ``CROWDING`` where it comes within
-    ``margin`` (gap) of one (finite: a walker may close in on a robot with nowhere to go)."""
-    dx = robot_xy[..., None, 0] - ped_xy[:, 0]
-    dy = robot_xy[..., None, 1] - ped_xy[:, 1]
-    dist = np.sqrt(dx * dx + dy * dy)
-    inv = 1.0 / np.maximum(dist, 1e-9)
-    _, _, slow, turn = interaction_terms(dx * inv, dy * inv, dist, ped_v[:, 0] - robot_v[..., None, 0],
-                                         ped_v[:, 1] - robot_v[..., None, 1], params)
-    force = params.ped_factor * np.sqrt(slow * slow + turn * turn).sum(-1)
-    too_close = (dist - ped_r - robot_r < margin).any(-1)
-    return np.where(too_close, force + CROWDING, force)
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,9 @@ In ``planning/local/planner.py`` the time-aware blocking of a crowded cycle (whi
 of walkers' predicted discs and group space, at every candidate rotation, lie in their
 windows) is one pass per speed cap and scale.
 
+In ``planning/spacetime.py`` a layer of the least-force search (every cell, move and
+walker) is one loop, without the (cells, moves, walkers) temporaries.
+
 In ``groups/fast.py`` the pair features of a fully observed scene (about 50 numpy
 calls on (T, pairs) arrays) and the RBF SVM are one compiled loop over the pairs in the
 classifier's gate.
@@ -321,6 +324,60 @@ if AVAILABLE:
                     counts[key[q]] += 1
 
 
+    @_jit
+    def spacetime_layer(cost, src, side, moves, cells, velocity, free, half_layer, people_xy, people_v, radius,
+                        robot_r, margin, crowding, lam, gamma, n_prime, n, factor, step_cost, layer, out, parent):
+        """One layer of ``planning.spacetime``'s search in one pass: from every source cell
+        src[q] (flat index into the side × side grid) along every move, the robot at the
+        move's middle (``half_layer`` s along ``velocity``) pushes each walker (at
+        people_xy now, the layer's middle) with the Moussaïd force of
+        ``sim.crowd.interaction_terms``; out[d] and parent[d] keep the cheapest arrival at
+        each free cell d (out must hold inf on entry; ties go to the first source and move,
+        as in the numpy path)."""
+        for q in range(src.shape[0]):
+            s = src[q]
+            a = s // side
+            b = s - a * side
+            base = cost[s]
+            cx, cy = cells[s, 0], cells[s, 1]
+            for m in range(moves.shape[0]):
+                a2 = a + moves[m, 0]
+                b2 = b + moves[m, 1]
+                if a2 < 0 or a2 >= side or b2 < 0 or b2 >= side:
+                    continue
+                d = a2 * side + b2
+                if not free[d]:
+                    continue
+                vx, vy = velocity[m, 0], velocity[m, 1]
+                x = cx + half_layer * vx
+                y = cy + half_layer * vy
+                force = 0.0
+                close = False
+                for p in range(people_xy.shape[0]):
+                    dx = x - people_xy[p, 0]
+                    dy = y - people_xy[p, 1]
+                    dist = np.sqrt(dx * dx + dy * dy)
+                    inv = 1.0 / max(dist, 1e-9)
+                    ex, ey = dx * inv, dy * inv
+                    tx = lam * (people_v[p, 0] - vx) + ex
+                    ty = lam * (people_v[p, 1] - vy) + ey
+                    dlen = max(np.sqrt(tx * tx + ty * ty), 1e-6)
+                    tx /= dlen
+                    ty /= dlen
+                    theta = np.arctan2(ex * ty - ey * tx, ex * tx + ey * ty)
+                    bb = gamma * dlen
+                    bt2 = (bb * theta) ** 2
+                    slow = np.exp(-dist / bb - n_prime * n_prime * bt2)
+                    turn = np.exp(-dist / bb - n * n * bt2)
+                    force += np.sqrt(slow * slow + turn * turn)
+                    if dist - radius[p] - robot_r < margin:
+                        close = True
+                total = base + (factor * force + (crowding if close else 0.0) + step_cost) * layer
+                if total < out[d]:
+                    out[d] = total
+                    parent[d] = s
+
+
 def warm_up() -> None:
     """Compile (and cache on disk) every kernel by running the one-scene fast paths once on
     a small random scene: numba compiles at first call, 10–20 s on a 2-core machine."""
@@ -335,6 +392,11 @@ def warm_up() -> None:
     scene_same_group(obs[0])
     one = np.zeros(1, np.int64)
     timed_block_counts(one, np.zeros(1, np.uint8), one, np.zeros(1), np.ones(1), np.ones(1, bool), one.copy())
+    from groupnav.perception.types import PriorMap
+    from groupnav.planning.spacetime import SpaceTimeConfig, SpaceTimePlanner
+
+    SpaceTimePlanner(PriorMap(np.zeros((0, 2, 2))), 0.3, SpaceTimeConfig(horizon=0.5)).search(
+        np.zeros(2), np.ones(2), rng.normal(size=(2, 2)), rng.normal(size=(2, 2)))
     for model in ("sgan-p", "group-navigan", "navigan"):
         torch.manual_seed(0)
         predictor = GeneratorPredictor(model, build_networks(model_config(model))[0], fast=True)

@@ -189,6 +189,10 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     assert "comma-separated numbers" in capsys.readouterr().err
     assert main([*base, "--planner", "orca", "--set", "local.range=3.0"]) == 2
     assert "no local planner" in capsys.readouterr().err
+    assert main([*base, "--planner", "least-force", "--set", "spacetime.horizon=1.0"]) == 0
+    assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
+    assert main([*base, "--planner", "least-force", "--set", "spacetime.cell=0"]) == 2
+    assert "spacetime: horizon, layer, cell" in capsys.readouterr().err
 
 
 def test_planners_drive_their_own_local_planner_unless_told():
@@ -201,6 +205,16 @@ def test_planners_drive_their_own_local_planner_unless_told():
     plain = run_episode(scenario, 1, NavConfig(planner="direct")).trace.robot_xy
     told = run_episode(scenario, 1, NavConfig(planner="direct-timed", local=planner_local_config("direct"))).trace.robot_xy
     assert (told == plain).all() and not (timed == plain).all()
+
+
+def test_least_force_waypoints_come_from_the_space_time_search():
+    seen = []
+    result = run_episode(short(seconds=4.0), 2, NavConfig(planner="least-force"),
+                         on_step=lambda r: seen.append(r.social_plan))
+    plans = [p for p in seen if p is not None]
+    assert len(plans) == len(seen) and {p.source for p in plans} == {"least-force"}
+    assert all(p.speed_limit is not None and 0.0 <= p.speed_limit <= 1.0 + 1e-9 for p in plans)
+    assert result.metrics["path_length"] > 1.0 and result.metrics["collisions"] == 0
 
 
 def test_people_in_robot_frame():

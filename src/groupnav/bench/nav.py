@@ -28,7 +28,7 @@ def run() -> dict:
         world.step(Command(0.5, 0.0))
     sim_ms = 1e3 * (time.perf_counter() - t0) / steps
     out: dict = {"sim_step_ms_reference": sim_ms}
-    for planner in ("direct", "direct-timed", "sgan", "group-navigan"):
+    for planner in ("direct", "direct-timed", "sgan", "group-navigan", "least-force"):
         t0 = time.perf_counter()
         result = run_episode(scenario, 0, NavConfig(planner=planner, stop_at_goal=False))
         wall = time.perf_counter() - t0

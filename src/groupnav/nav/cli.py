@@ -14,6 +14,7 @@ from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, planner_local
 from groupnav.overrides import parse_overrides
 from groupnav.planning.local import LocalPlannerConfig
 from groupnav.planning.social import SocialPlannerConfig
+from groupnav.planning.spacetime import SpaceTimeConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
 
@@ -26,22 +27,24 @@ def _fmt(m: dict) -> str:
 
 
 def _nav_config(args: argparse.Namespace) -> NavConfig:
-    """NavConfig from --checkpoint and --set social.KEY=VALUE / local.KEY=VALUE
-    (SocialPlannerConfig and LocalPlannerConfig fields)."""
+    """NavConfig from --checkpoint and --set social.KEY=VALUE / spacetime.KEY=VALUE /
+    local.KEY=VALUE (SocialPlannerConfig, SpaceTimeConfig and LocalPlannerConfig fields)."""
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
     known = {f"{prefix}.{f.name}": type(f.default) for prefix, cls in (("social", SocialPlannerConfig),
+                                                                      ("spacetime", SpaceTimeConfig),
                                                                       ("local", LocalPlannerConfig))
              for f in fields(cls) if f.name != "library"}
-    values: dict[str, dict] = {"social": {}, "local": {}}
-    for key, value in parse_overrides(args.set, known, "social.KEY=VALUE or local.KEY=VALUE").items():
+    values: dict[str, dict] = {"social": {}, "spacetime": {}, "local": {}}
+    for key, value in parse_overrides(args.set, known, "social.KEY=VALUE, spacetime.KEY=VALUE or local.KEY=VALUE").items():
         prefix, _, name = key.partition(".")
         values[prefix][name] = value
     if values["local"] and PLANNERS[args.planner].controller is not None:
         raise GroupnavError(f"--set local.*: planner {args.planner!r} commands velocities itself, with no local planner")
     local = replace(planner_local_config(args.planner), **values["local"]) if values["local"] else None
     return NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint,
-                     social=SocialPlannerConfig(**values["social"]), local=local)
+                     social=SocialPlannerConfig(**values["social"]), spacetime=SpaceTimeConfig(**values["spacetime"]),
+                     local=local)
 
 
 def _check_counts(args: argparse.Namespace) -> None:
@@ -130,8 +133,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "(needs groupnav[foxglove])")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.add_argument("--checkpoint", help="predictor checkpoint instead of the shipped weights")
-    run.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|local.KEY=VALUE",
-                     help="override a social planner (SocialPlannerConfig) or local planner (LocalPlannerConfig) setting, repeatable")
+    run.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE",
+                     help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig) or "
+                     "local planner (LocalPlannerConfig) setting, repeatable")
     run.set_defaults(func=_cmd_run)
 
     compare = sub.add_parser("compare", help="paired per-seed differences between two runs' episodes")

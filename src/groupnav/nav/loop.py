@@ -23,6 +23,7 @@ from groupnav.perception.types import Scan, Track
 from groupnav.planning.classical import CONTROLLERS
 from groupnav.planning.local import LocalPlanner, LocalPlannerConfig
 from groupnav.planning.social import HISTORY, STEP, RobotHistory, SocialPlanner, SocialPlannerConfig, Waypoint
+from groupnav.planning.spacetime import SpaceTimeConfig, SpaceTimePlanner
 from groupnav.predict.registry import build_predictor
 from groupnav.sim.robot import Command
 from groupnav.sim.scenario import Scenario
@@ -39,6 +40,7 @@ class PlannerSpec:
     controller: str | None = None
     paper_robot: bool = False  # the social planner as on the paper's robot: our additions forced off
     time_aware: bool = False  # ours: the local planner of TIME_AWARE_LOCAL instead of CMU's
+    least_force: bool = False  # ours: waypoints from the space-time search of planning.spacetime
 
 
 # Ours: the local planner also sees where tracked people walk (LocalPlannerConfig.predict_people),
@@ -77,6 +79,7 @@ PLANNERS: dict[str, PlannerSpec] = {
     "navigan": PlannerSpec("navigan", time_aware=True),  # pooling without groups
     "sgan": PlannerSpec("sgan", time_aware=True),  # a predictor that does not know the goal
     "cv": PlannerSpec("cv", time_aware=True),  # the robot's own constant-velocity extrapolation
+    "least-force": PlannerSpec(least_force=True, time_aware=True),  # ours: the path that pushes people least
     **{name: PlannerSpec(controller=name) for name in CONTROLLERS},  # classical robots
 }
 
@@ -101,6 +104,7 @@ class NavConfig:
     predictor_split: str = "univ"  # whose shipped weights the robot uses (UNIV: most groups)
     predictor_checkpoint: str | None = None  # a trained checkpoint instead of the shipped weights
     social: SocialPlannerConfig = SocialPlannerConfig()
+    spacetime: SpaceTimeConfig = SpaceTimeConfig()  # the least-force planner's
     local: LocalPlannerConfig | None = None  # None: the planner's own (planner_local_config)
     counterfactual: bool = True  # also simulate the episode without the robot (disturbance)
     stop_at_goal: bool = True
@@ -288,6 +292,9 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
             social_config = replace(social_config, follow_groups=False, predicted_obstacles=False,
                                     group_space_obstacles=False)
         social = SocialPlanner(predictor, social_config, seed=seed)
+    least_force = None
+    if spec.least_force:
+        least_force = SpaceTimePlanner(world.prior_map(), world.robot.limits.radius, config.spacetime)
     history = RobotHistory()
     waypoint, social_plan = goal, None
     next_plan = 0.0
@@ -310,6 +317,10 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
             social_plan = social.plan(world.t, history.samples(world.t), tracks, goal, oracle_groups)
             waypoint = social_plan.position
             next_plan += config.social.period
+        elif least_force is not None and world.t >= next_plan - 1e-9:
+            social_plan = least_force.plan(world.t, pose[:2], tracks, goal)
+            waypoint = social_plan.position
+            next_plan += config.spacetime.period
         t2 = time.perf_counter()
         local_path = None
         if controller is not None:
