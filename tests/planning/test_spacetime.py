@@ -93,3 +93,12 @@ def test_the_compiled_layer_computes_the_numpy_one():
         np.zeros(2), np.array([8.0, 1.0]), people_xy, people_v, slack=1.0) for flag in (True, False)]
     assert plans[0].cost == pytest.approx(plans[1].cost, rel=1e-9)
     np.testing.assert_allclose(plans[0].path, plans[1].path)
+
+
+def test_the_classifiers_groups_go_with_the_waypoint():
+    pair = [walker(1, (4.0, 1.0), (-1.0, 0.0)), walker(2, (4.0, 1.7), (-1.0, 0.0))]
+    alone = walker(3, (3.0, -4.0), (0.0, 1.0))
+    wp = SpaceTimePlanner(OPEN, 0.3).plan(0.0, np.zeros(2), [*pair, alone], np.array([10.0, 0.0]))
+    assert wp.group_pairs.tolist() == [[1, 2]]
+    wp = SpaceTimePlanner(OPEN, 0.3, SpaceTimeConfig(groups=False)).plan(0.0, np.zeros(2), pair, np.array([10.0, 0.0]))
+    assert wp.group_pairs is None

@@ -84,6 +84,9 @@ class SpaceTimeConfig:
     waypoint_distance: float = 1.5  # m along the plan (its end when shorter)
     speed_window: float = 1.2  # s of the plan whose mean speed caps the robot's
     period: float = STEP  # s between plans, the social planner's 2.5 Hz
+    # The group classifier's pairs go with the waypoint (Waypoint.group_pairs), so that a local
+    # planner with group_space keeps out of the space between members, as group-navigan's does.
+    groups: bool = True
 
     def __post_init__(self) -> None:
         if (min(self.horizon, self.layer, self.cell, self.max_speed, self.period) <= 0 or self.layer > self.horizon
@@ -257,4 +260,17 @@ class SpaceTimePlanner:
         speed = covered / (min(layers, len(path) - 1) * c.layer) if len(path) > 1 else c.max_speed
         if found.arrives and len(path) - 1 <= layers:  # the goal within reach: nothing to wait for
             speed = c.max_speed
-        return Waypoint(target, "least-force", path[1:], speed_limit=float(speed))
+        return Waypoint(target, "least-force", path[1:], speed_limit=float(speed),
+                        group_pairs=self.group_pairs(tracks) if c.groups else None)
+
+    @staticmethod
+    def group_pairs(tracks: list[Track]) -> np.ndarray:
+        """(P, 2) ids of tracked walkers the group classifier puts in one group."""
+        from groupnav.predict.neural import same_group_flags
+
+        if len(tracks) < 2:
+            return np.zeros((0, 2), int)
+        histories = np.stack([t.history for t in tracks])[None]  # (1, N, 8, 2)
+        i, j = np.nonzero(np.triu(same_group_flags(histories, np.ones(histories.shape[:2], bool))[0], k=1))
+        ids = np.array([t.id for t in tracks], int)
+        return np.stack([ids[i], ids[j]], axis=1)
