@@ -145,6 +145,12 @@ def test_fingerprint_holds_what_differs_from_the_defaults():
     assert fingerprint(scenario, NavConfig(planner="direct", local=LocalPlannerConfig(range=3.0))) != direct
     assert fingerprint(scenario, NavConfig(planner="direct-timed")) != direct  # its own local planner
     assert fingerprint(scenario, NavConfig(planner="orca")) != direct
+    # a nested config at its defaults leaves no trace, so adding one keeps earlier digests
+    from groupnav.nav.experiments import _changed
+
+    assert "spacetime" not in _changed(NavConfig(planner="direct"))
+    assert _changed(NavConfig(planner="least-force", spacetime=replace(NavConfig().spacetime, horizon=2.0))) == {
+        "planner": "least-force", "spacetime": {"horizon": 2.0}}
 
 
 def test_fingerprint_holds_the_predictors_weights(tmp_path):

@@ -75,12 +75,18 @@ def _backend(name: str) -> str:
 
 def _changed(config) -> dict:
     """The fields of a dataclass that differ from its defaults (nested dataclasses likewise, as
-    dicts, empty when all default), so that a field added later, at its default, leaves the
-    digests of earlier runs as they were."""
+    dicts, left out when all default), so that a field or nested config added later, at its
+    default, leaves the digests of earlier runs as they were."""
     defaults = type(config)()
-    return {f.name: _changed(value) if is_dataclass(value) else value
-            for f in fields(config)
-            if is_dataclass(value := getattr(config, f.name)) or value != getattr(defaults, f.name)}
+    out = {}
+    for f in fields(config):
+        value = getattr(config, f.name)
+        if is_dataclass(value):
+            if nested := _changed(value):  # a nested config at its defaults is left out, like a field
+                out[f.name] = nested
+        elif value != getattr(defaults, f.name):
+            out[f.name] = value
+    return out
 
 
 @cache
