@@ -1,15 +1,16 @@
 """The least-force planner (ours): a space-time search for the path that pushes people least.
 
 Every ``period`` s it forecasts each tracked walker at constant velocity and searches a
-grid around the robot (``cell`` m, layers of ``layer`` s, out to ``horizon`` s, any
-speed up to the robot's top speed in any direction) for the path that minimises the
-social force the robot would exert on the walkers, integrated over time (the Moussaïd
-2009 interaction, the crowd model of design.md §8: the velocity change it would push
-into them), plus ``time_weight`` per second until it reaches the goal (beyond the
-horizon: the straight-line time at top speed). Coming within ``margin`` of someone's
-predicted disc costs ``CROWDING``. The waypoint lies on that path, and the robot's speed
-is capped at the path's speed over its first second, so the local planner (which keeps
-it safe) waits or detours where the plan does.
+grid around the robot (``cell`` m, aligned with the line to the goal, layers of
+``layer`` s, out to ``horizon`` s, any speed up to the robot's top speed, no move away
+from the goal) for the path that minimises the social force the robot would exert on
+the walkers, integrated over time (the Moussaïd 2009 interaction, the crowd model of
+design.md §8: the velocity change it would push into them), plus ``time_weight`` per
+second until it reaches the goal (beyond the horizon: the straight-line time at top
+speed), plus ``late_weight`` per second it would arrive after its deadline. Coming
+within ``margin`` of someone's predicted disc costs ``CROWDING``. The waypoint lies on
+that path, and the robot's speed is capped at the path's speed over its first second,
+so the local planner (which keeps it safe) slows or detours where the plan does.
 
 Why: a clairvoyant robot that minimises this force disturbs the crowd 4.7 times less than
 ``direct`` (scripts/disturbance_bound.py), and with constant-velocity forecasts of the
@@ -76,11 +77,6 @@ class SpaceTimeConfig:
     people_radius: float = 0.3  # m, a tracked walker's disc (the simulator draws 0.25–0.30)
     wall_margin: float = 0.1  # m beyond the robot's radius kept from the map
     goal_tolerance: float = 0.3  # m, a cell this close to the goal has arrived
-    # s: beyond the horizon a plan's end goes on straight to the goal at top speed, and the
-    # force of this much of that way is added to its cost (tail_samples points): it sees people
-    # further ahead at little cost (the grid grows with the square of the horizon)
-    tail: float = 0.0
-    tail_samples: int = 4
     waypoint_distance: float = 1.5  # m along the plan (its end when shorter)
     speed_window: float = 1.2  # s of the plan whose mean speed caps the robot's
     period: float = STEP  # s between plans, the social planner's 2.5 Hz
@@ -89,17 +85,16 @@ class SpaceTimeConfig:
     groups: bool = True
 
     def __post_init__(self) -> None:
-        if (min(self.horizon, self.layer, self.cell, self.max_speed, self.period) <= 0 or self.layer > self.horizon
-                or self.tail_samples < 1):
-            raise GroupnavError("spacetime: horizon, layer, cell, max_speed, period and tail_samples must be > 0, "
+        if min(self.horizon, self.layer, self.cell, self.max_speed, self.period) <= 0 or self.layer > self.horizon:
+            raise GroupnavError("spacetime: horizon, layer, cell, max_speed and period must be > 0, "
                                 f"layer at most horizon (got {self.horizon}, {self.layer}, {self.cell}, "
                                 f"{self.max_speed}, {self.period})")
         if self.max_speed * self.layer < self.cell:
             raise GroupnavError(f"spacetime: a layer ({self.layer} s at {self.max_speed} m/s) must reach at least "
                                 f"one cell ({self.cell} m)")
-        if min(self.time_weight, self.tail, self.margin, self.waypoint_distance, self.speed_window, self.time_budget,
+        if min(self.time_weight, self.margin, self.waypoint_distance, self.speed_window, self.time_budget,
                self.late_weight) < 0:
-            raise GroupnavError("spacetime: time_weight, tail, time_budget, late_weight, margin, waypoint_distance and "
+            raise GroupnavError("spacetime: time_weight, time_budget, late_weight, margin, waypoint_distance and "
                                 "speed_window must be >= 0")
 
 
@@ -124,7 +119,6 @@ class SpaceTimePlanner:
         self.layers = int(round(c.horizon / c.layer))
         reach = c.max_speed * c.layer / c.cell
         r = int(math.floor(reach + 1e-9))
-        self.reach = r
         self.moves = np.array([(i, j) for i in range(-r if c.retreat else 0, r + 1) for j in range(-r, r + 1)
                                if i * i + j * j <= reach * reach + 1e-9])  # (M, 2) cells per layer: ahead, left
         self.half = self.layers * r  # the grid's half-width in cells: all the plan can reach
@@ -180,8 +174,6 @@ class SpaceTimePlanner:
                 best = (float(cost[here]) + late, int(here), k + 1)
         # beyond the horizon: the straight line to the goal at top speed
         rest = np.maximum(to_goal - c.goal_tolerance, 0.0) / c.max_speed
-        if c.tail > 0 and len(people_xy):
-            cost = cost + self._tail_force(cells, cost, goal, to_goal, people_xy, people_v, radius)
         beyond = cost + c.time_weight * rest + c.late_weight * np.maximum(self.layers * c.layer + rest - straight - slack,
                                                                           0.0)
         end = int(np.argmin(beyond))
@@ -216,25 +208,6 @@ class SpaceTimePlanner:
         new[dst[first]] = total[first]
         parent[dst[first]] = src[first // len(self.moves)]
         return new, parent
-
-    def _tail_force(self, cells: np.ndarray, cost: np.ndarray, goal: np.ndarray, to_goal: np.ndarray,
-                    people_xy: np.ndarray, people_v: np.ndarray, radius: np.ndarray) -> np.ndarray:
-        """The force integral (per cell, 0 where ``cost`` is infinite) of going on from each cell
-        straight to the goal at top speed for ``tail`` s after the horizon (no margin: a way
-        the plan has not chosen yet)."""
-        c = self.config
-        out = np.zeros(len(cells))
-        live = np.flatnonzero(np.isfinite(cost))
-        heading = (goal - cells[live]) / np.maximum(to_goal[live], 1e-9)[:, None]
-        dt = c.tail / c.tail_samples
-        after = (np.arange(c.tail_samples) + 0.5) * dt  # s after the horizon
-        travelled = np.minimum(after[:, None] * c.max_speed, to_goal[live])  # (J, L) it stops at the goal
-        xy = cells[live] + travelled[..., None] * heading  # (J, L, 2)
-        v = np.where((travelled < to_goal[live])[..., None], heading * c.max_speed, 0.0)
-        people = people_xy + (self.layers * c.layer + after)[:, None, None] * people_v  # (J, N, 2)
-        force = robot_force(xy, v, people[:, None], people_v, radius, self.robot_radius, -np.inf, self.params)
-        out[live] = force.sum(0) * dt
-        return out
 
     def plan(self, stamp: float, position: np.ndarray, tracks: list[Track], goal: np.ndarray) -> Waypoint:
         """The waypoint (``waypoint_distance`` along the least-force path, its end if shorter;
