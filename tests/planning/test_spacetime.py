@@ -90,7 +90,7 @@ def test_the_compiled_layer_computes_the_numpy_one():
     people_xy, people_v = rng.uniform([0, -3], [6, 3], (9, 2)), rng.normal(0, 0.8, (9, 2))
     wall = PriorMap(np.array([[[2.0, 1.0], [4.0, 1.5]]]))
     plans = [SpaceTimePlanner(wall, 0.3, SpaceTimeConfig(), compiled=flag).search(
-        np.zeros(2), np.array([8.0, 1.0]), people_xy, people_v, slack=1.0) for flag in (True, False)]
+        np.zeros(2), np.array([8.0, 1.0]), people_xy, people_v, time_left=8.76) for flag in (True, False)]
     assert plans[0].cost == pytest.approx(plans[1].cost, rel=1e-9)
     np.testing.assert_allclose(plans[0].path, plans[1].path)
 

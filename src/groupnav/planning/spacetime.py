@@ -125,23 +125,24 @@ class SpaceTimePlanner:
         self.deadline: float | None = None  # s, set by the first plan
 
     def search(self, position: np.ndarray, goal: np.ndarray, people_xy: np.ndarray, people_v: np.ndarray,
-               slack: float = np.inf) -> SpaceTimePlan:
+               time_left: float = np.inf) -> SpaceTimePlan:
         """The least-cost path from ``position`` toward ``goal`` through walkers now at
-        ``people_xy`` walking at ``people_v`` (N, 2), map frame; ``slack`` s may be lost
-        against the straight line at top speed before lateness costs ``late_weight``."""
+        ``people_xy`` walking at ``people_v`` (N, 2), map frame; arriving more than
+        ``time_left`` s from now costs ``late_weight`` per second."""
         c, half = self.config, self.half
         side = 2 * half + 1
         position, goal = np.asarray(position, float), np.asarray(goal, float)
-        ij = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2)
         offset = goal - position
         distance = float(np.hypot(*offset))
-        ahead = offset / distance if distance > 1e-9 else np.array([1.0, 0.0])
+        if distance <= c.goal_tolerance:
+            return SpaceTimePlan(position[None], 0.0, True)
+        ij = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2)
+        ahead = offset / distance
         axes = c.cell * np.stack([ahead, [-ahead[1], ahead[0]]])  # grid steps: toward the goal, to its left
         cells = position + (ij - half) @ axes  # (side², 2)
         free = ~self.prior_map.near(cells, self.robot_radius + c.wall_margin)
         free[half * side + half] = True  # where the robot is (the local planner handles the wall)
         to_goal = np.linalg.norm(cells - goal, axis=1)
-        straight = max(distance - c.goal_tolerance, 0.0) / c.max_speed  # s, the least time there
         at_goal = to_goal <= c.goal_tolerance
         radius = np.full(len(people_xy), c.people_radius)
         velocity = self.moves @ axes / c.layer  # (M, 2) m/s, map frame
@@ -150,8 +151,6 @@ class SpaceTimePlanner:
         cost[start] = 0.0
         parents = []
         best = (np.inf, None, 0)  # (cost, cell, layer) of the best plan that arrives
-        if at_goal[start]:
-            return SpaceTimePlan(position[None], 0.0, True)
         for k in range(self.layers):
             src = np.flatnonzero(np.isfinite(cost) & ~at_goal)
             # the walkers at the middle of the layer, where the force stands for the whole move
@@ -168,14 +167,13 @@ class SpaceTimePlanner:
             cost = new
             parents.append(parent)
             arrived = np.flatnonzero(at_goal & np.isfinite(cost))
-            late = c.late_weight * max((k + 1) * c.layer - straight - slack, 0.0)
+            late = c.late_weight * max((k + 1) * c.layer - time_left, 0.0)
             if len(arrived) and cost[arrived].min() + late < best[0]:
                 here = arrived[np.argmin(cost[arrived])]
                 best = (float(cost[here]) + late, int(here), k + 1)
         # beyond the horizon: the straight line to the goal at top speed
         rest = np.maximum(to_goal - c.goal_tolerance, 0.0) / c.max_speed
-        beyond = cost + c.time_weight * rest + c.late_weight * np.maximum(self.layers * c.layer + rest - straight - slack,
-                                                                          0.0)
+        beyond = cost + c.time_weight * rest + c.late_weight * np.maximum(self.layers * c.layer + rest - time_left, 0.0)
         end = int(np.argmin(beyond))
         arrives = best[0] <= beyond[end]
         cell, layer, total_cost = (best[1], best[2], best[0]) if arrives else (end, self.layers, float(beyond[end]))
@@ -214,13 +212,12 @@ class SpaceTimePlanner:
         the goal when the path stays put) and the speed cap (the path's mean speed over
         ``speed_window``) for the local planner, at time ``stamp`` (s)."""
         c = self.config
-        straight = max(float(np.linalg.norm(np.asarray(goal, float) - position)) - c.goal_tolerance, 0.0) / c.max_speed
         if self.deadline is None:
+            straight = max(float(np.linalg.norm(np.asarray(goal, float) - position)) - c.goal_tolerance, 0.0) / c.max_speed
             self.deadline = stamp + c.time_budget * straight if c.time_budget > 0 else np.inf
-        slack = self.deadline - stamp - straight
         xy = np.array([t.position for t in tracks], float).reshape(-1, 2)
         v = np.array([t.velocity for t in tracks], float).reshape(-1, 2)
-        found = self.search(position, goal, xy, v, slack)
+        found = self.search(position, goal, xy, v, self.deadline - stamp)
         path = found.path
         step = np.linalg.norm(np.diff(path, axis=0), axis=1)
         along = np.concatenate([[0.0], np.cumsum(step)])
