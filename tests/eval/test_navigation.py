@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from groupnav.eval.navigation import EpisodeTrace, episode_metrics, hull_distance, mean_ci95
+from groupnav.eval.navigation import EpisodeTrace, episode_metrics, hull_distance, mean_ci95, window_disturbance
 
 
 def straight_robot(steps=101, speed=0.1):
@@ -78,6 +78,20 @@ def test_known_counterfactual_deviation():
     assert m["disturbance"] == pytest.approx(0.5)
     assert m["disturbance_speed"] == pytest.approx(0.0, abs=1e-9)
     assert episode_metrics(trace(real))["disturbance"] is None
+
+
+def test_known_window_deviation():
+    t = 101
+    real = np.zeros((t, 2, 2))
+    real[:, 1] = np.nan
+    real[50:, 1] = [4.0, 4.0]  # walker 1 arrives at step 50
+    tr = trace(real)
+    assert window_disturbance(tr) is None and episode_metrics(tr)["disturbance_window"] is None
+    tr.branch_end = np.array([20, 40, 60])
+    tr.branch_ped_xy = np.zeros((3, 2, 2))
+    tr.branch_ped_xy[:, 0, 1] = [0.3, 0.1, 0.2]  # walker 0 was pushed 0.3, 0.1 and 0.2 m in the three windows
+    tr.branch_ped_xy[:, 1] = [[np.nan, np.nan], [np.nan, np.nan], [4.0, 3.5]]  # walker 1: only in the last, 0.5 m
+    assert window_disturbance(tr) == pytest.approx((0.2 + 0.5) / 2)
 
 
 def test_failure_and_aggregation():

@@ -3,10 +3,12 @@
 import json
 from dataclasses import replace
 
-from groupnav.cli import main
-from groupnav.nav.experiments import SUMMARY_KEYS, run_experiment
 import numpy as np
+import pytest
 
+from groupnav.cli import main
+from groupnav.errors import GroupnavError
+from groupnav.nav.experiments import SUMMARY_KEYS, run_experiment
 from groupnav.nav.loop import NavConfig, group_rows, people_in_robot_frame, planner_local_config, run_episode
 from groupnav.perception.types import Track
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, load_scenario
@@ -124,10 +126,14 @@ def test_nav_table_reruns_summaries_of_other_code_unless_told(tmp_path, capsys, 
     assert old_code == experiments.code_digest() and "| direct (1, 0) |" in (tmp_path / "nav.md").read_text()
     for module in (experiments, table):  # as if the package's sources had changed since
         monkeypatch.setattr(module, "code_digest", lambda: "0123456789abcdef")
+    older = json.loads(summary.read_text())
+    del older["metrics"]["disturbance_window"]  # as written before that metric was added
+    summary.write_text(json.dumps(older))
     stamp = summary.stat().st_mtime_ns
     assert main(args + ["--any-code"]) == 0  # kept, and the report says it is other code's
     assert summary.stat().st_mtime_ns == stamp
-    assert f"| direct (1, 0) † {old_code} |" in (tmp_path / "nav.md").read_text()
+    row = next(line for line in (tmp_path / "nav.md").read_text().splitlines() if line.startswith("| direct"))
+    assert row.startswith(f"| direct (1, 0) † {old_code} |") and "| — |" in row
     assert main(args) == 0  # run again
     assert json.loads(summary.read_text())["code"] == "0123456789abcdef"
     assert "| direct (1, 0) |" in (tmp_path / "nav.md").read_text()
@@ -205,7 +211,8 @@ def test_planners_drive_their_own_local_planner_unless_told():
     assert not any(planner_local_config(p).predict_people for p in ("direct", "group-navigan-paper"))
     # group-navigan and its ablations share one local planner, so they differ in one thing only
     assert all(planner_local_config(p).predict_people
-               for p in ("direct-timed", "group-navigan", "oracle-group-navigan", "navigan", "sgan", "cv"))
+               for p in ("direct-timed", "group-navigan", "oracle-group-navigan", "navigan", "sgan", "cv",
+                         "least-force", "oracle-least-force"))
     scenario = short(seconds=2.0)
     timed = run_episode(scenario, 1, NavConfig(planner="direct-timed")).trace.robot_xy
     plain = run_episode(scenario, 1, NavConfig(planner="direct")).trace.robot_xy
@@ -253,7 +260,6 @@ def test_unknown_or_missing_backend_is_a_clear_error():
 
     import pytest
 
-    from groupnav.errors import GroupnavError
 
     with pytest.raises(GroupnavError, match="valid: loky"):
         run_experiment(short(seconds=1.0), "direct", 2, workers=2, backend="dask", progress=False)
@@ -319,6 +325,22 @@ def test_compare_pairs_episodes_by_seed_and_names_bad_lines(tmp_path, capsys):
     odd = record(0, 1) | {"metrics": {"collisions": "many"}}
     assert main(["nav", "compare", a, write("e.jsonl", [odd])]) == 2
     assert "e.jsonl, line 1" in capsys.readouterr().err
+
+
+def test_window_disturbance_reads_what_the_robot_does_in_each_window():
+    # One walker on the robot's line, walking toward it, and one far off: branches every 2 s
+    # see the first pushed aside and the second not moved at all.
+    def scenario(y):
+        return Scenario(name="meet", area=(20.0, 30.0), robot=RobotSpec(start=(1.0, 4.0), goal=(19.0, 4.0)),
+                        duration=8.0, on_goal="leave", individuals=(GroupSpec(size=1, start=(12.0, y), goal=(0.5, y)),))
+    met = run_episode(scenario(4.0), 0, NavConfig(planner="direct")).metrics
+    far = run_episode(scenario(28.0), 0, NavConfig(planner="direct")).metrics
+    assert met["disturbance_window"] > 0.02 and met["disturbance"] > 0.02
+    assert far["disturbance_window"] < 1e-6
+    assert run_episode(scenario(4.0), 0, NavConfig(planner="direct", disturbance_window=0)
+                       ).metrics["disturbance_window"] is None
+    with pytest.raises(GroupnavError, match="disturbance_window"):
+        run_episode(scenario(4.0), 0, NavConfig(planner="direct", disturbance_window=-1))
 
 
 def test_counterfactual_replays_the_respawn_hold_step_for_step():

@@ -35,6 +35,10 @@ class EpisodeTrace:
     ped_group: np.ndarray  # (N,)
     success_radius: float = 0.3
     counterfactual_ped_xy: np.ndarray | None = None  # (T', N, 2), the episode without the robot
+    # the windowed disturbance's robot-free branches: the step each ends at (B,) and where the
+    # walkers are then in it (B, N, 2; NaN where absent), the robot gone from its start on
+    branch_end: np.ndarray | None = None
+    branch_ped_xy: np.ndarray | None = None
 
 
 def event_starts(flags: np.ndarray) -> np.ndarray:
@@ -160,6 +164,23 @@ def disturbance(trace: EpisodeTrace) -> dict:
     }
 
 
+def window_disturbance(trace: EpisodeTrace) -> float | None:
+    """How far the robot moved people from where they would have walked within a window:
+    per pedestrian, the mean distance between his position at the end of each robot-free
+    branch (``EpisodeTrace.branch_end``) and his position in the branch, over the branches
+    he is in at that end, averaged over pedestrians (m); ``None`` without branches. Unlike
+    ``disturbance``, the crowd's amplification of small changes (docs/navigation.md) has
+    only the window to grow in, and walkers who arrived later count too."""
+    if trace.branch_ped_xy is None or trace.branch_end is None:
+        return None
+    real, free = trace.ped_xy[trace.branch_end], trace.branch_ped_xy
+    both = np.isfinite(real).all(-1) & np.isfinite(free).all(-1)
+    dev = np.where(both, np.linalg.norm(np.nan_to_num(real - free), axis=-1), 0.0)
+    seen = both.sum(0)
+    peds = seen > 0
+    return float((dev.sum(0)[peds] / seen[peds]).mean()) if peds.any() else 0.0
+
+
 def episode_metrics(trace: EpisodeTrace) -> dict:
     """All metrics of design.md §8 for one episode."""
     dt = trace.dt
@@ -185,6 +206,7 @@ def episode_metrics(trace: EpisodeTrace) -> dict:
         "group_intrusion_time_frac": inside_frac,
         "disturbance": dist["position_deviation"],
         "disturbance_speed": dist["speed_change"],
+        "disturbance_window": window_disturbance(trace),
         "time_to_goal": float(reached[0] * dt) if len(reached) else None,
         "path_length": path_length,
         "path_ratio": path_length / straight if straight > 0 else None,

@@ -30,6 +30,7 @@ SUMMARY_KEYS = {
     "group_intrusions_per_episode": "group_intrusions",
     "group_intrusion_time_frac": "group_intrusion_time_frac",
     "disturbance": "disturbance",
+    "disturbance_window": "disturbance_window",
     "time_to_goal": "time_to_goal",
     "path_length": "path_length",
     "path_ratio": "path_ratio",

@@ -8,6 +8,7 @@ oracle ablations, which say so in their name).
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -80,6 +81,7 @@ PLANNERS: dict[str, PlannerSpec] = {
     "sgan": PlannerSpec("sgan", time_aware=True),  # a predictor that does not know the goal
     "cv": PlannerSpec("cv", time_aware=True),  # the robot's own constant-velocity extrapolation
     "least-force": PlannerSpec(least_force=True, time_aware=True),  # ours: the path that pushes people least
+    "oracle-least-force": PlannerSpec(least_force=True, oracle=True, time_aware=True),  # its perception ablation
     **{name: PlannerSpec(controller=name) for name in CONTROLLERS},  # classical robots
 }
 
@@ -107,6 +109,8 @@ class NavConfig:
     spacetime: SpaceTimeConfig = SpaceTimeConfig()  # the least-force planner's
     local: LocalPlannerConfig | None = None  # None: the planner's own (planner_local_config)
     counterfactual: bool = True  # also simulate the episode without the robot (disturbance)
+    # s between the robot-free branches of disturbance_window (0: none; needs counterfactual)
+    disturbance_window: float = 2.0
     stop_at_goal: bool = True
 
 
@@ -248,15 +252,48 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
     return xy
 
 
+def _branch_ends(branches: list[tuple[int, World]], window: int, last: int, ids: np.ndarray,
+                 robot_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Runs each branch (the step it starts at, a copy of the world then) on for ``window``
+    steps, or to step ``last``, with the robot invisible (respawns keeping clear of where it
+    was, as in ``_counterfactual``): the steps they end at (B,) and the positions there of
+    the walkers ``ids`` (B, len(ids), 2), NaN where absent. Only walkers present at the
+    branch's start are placed: an id given at a respawn within the window follows the order
+    of arrivals, which the robot can change."""
+    ends, xy = [], []
+    for start, world in branches:
+        end = min(start + window, last)
+        if end <= start:
+            continue
+        present = world.crowd.ids.copy()
+        world.scenario = replace(world.scenario, robot=replace(world.scenario.robot, visible=False))
+        world.respawn_ghost = robot_xy[1:]
+        for _ in range(end - start):
+            world.step(Command(0.0, 0.0))
+        gt = world.ground_truth()
+        known = np.isin(gt.ids, present)
+        row = np.full((len(ids), 2), np.nan)
+        row[np.searchsorted(ids, gt.ids[known])] = gt.positions[known]
+        ends.append(end)
+        xy.append(row)
+    return np.array(ends, int), np.array(xy, float).reshape(len(ends), len(ids), 2)
+
+
 def score_records(scenario: Scenario, seed: int, records: list[GroundTruth], robot_radius: float, goal: np.ndarray,
-                  counterfactual: bool = True) -> tuple[EpisodeTrace, dict]:
+                  counterfactual: bool = True, branches: list[tuple[int, World]] = (), window: int = 0
+                  ) -> tuple[EpisodeTrace, dict]:
     """The trace of an episode's ground truth (one record per step) and its metrics, with the
-    robot-free counterfactual of the same seed unless ``counterfactual`` is false."""
+    robot-free counterfactual of the same seed unless ``counterfactual`` is false, and the
+    windowed disturbance when ``branches`` (step, copy of the world then) are given, each run
+    on for ``window`` steps."""
     trace = _trace(records, scenario.dt, robot_radius, goal)
+    ids = np.unique(np.concatenate([r.ids for r in records])) if records else np.zeros(0, int)
     if counterfactual:
-        ids = np.unique(np.concatenate([r.ids for r in records]))
         trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids,
                                                      trace.robot_xy)
+    if branches:
+        trace.branch_end, trace.branch_ped_xy = _branch_ends(list(branches), window, len(records) - 1, ids,
+                                                             trace.robot_xy)
     return trace, episode_metrics(trace)
 
 
@@ -267,6 +304,8 @@ def run_episode(scenario: Scenario, seed: int, config: NavConfig = NavConfig(),
     lose from threads, badly so on a loaded machine)."""
     if config.planner not in PLANNERS:
         raise GroupnavError(f"unknown planner {config.planner!r}; valid: {', '.join(PLANNERS)}")
+    if config.disturbance_window < 0:
+        raise GroupnavError(f"disturbance_window must be >= 0 s, got {config.disturbance_window}")
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -299,11 +338,15 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
     waypoint, social_plan = goal, None
     next_plan = 0.0
     records, waypoints, followed = [], [], []
+    window = int(round(config.disturbance_window / world.dt)) if config.counterfactual else 0
+    branches = []  # (step, a copy of the world then): the windowed disturbance's robot-free branches
     cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
     per_step = []  # the whole stack's time per step, for medians
     steps = 0
     while not world.done:
         records.append(world.ground_truth())
+        if window and steps % window == 0:
+            branches.append((steps, copy.deepcopy(world)))
         t0 = time.perf_counter()
         scan = world.scan()
         tracks = perception.step(scan)
@@ -349,7 +392,8 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
             waypoints.append(np.asarray(waypoint, float))
             followed.append(followed[-1])
             break
-    trace, metrics = score_records(scenario, seed, records, world.robot.limits.radius, goal, config.counterfactual)
+    trace, metrics = score_records(scenario, seed, records, world.robot.limits.radius, goal, config.counterfactual,
+                                   branches, window)
     timing = {k: 1e3 * v / max(steps, 1) for k, v in cost.items()}
     timing["stack_ms_per_step"] = sum(timing.values())
     timing["stack_ms_median"] = 1e3 * float(np.median(per_step)) if per_step else 0.0

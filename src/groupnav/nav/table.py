@@ -18,9 +18,10 @@ from groupnav.sim.scenario import load_scenario
 
 TABLE_SCENARIOS = ("paper-6groups", "paper-2groups")
 SHOWN = ("success_rate", "collisions_per_episode", "min_gap", "intimate_time_frac", "group_intrusions_per_episode",
-         "group_intrusion_time_frac", "disturbance", "time_to_goal", "path_ratio")
+         "group_intrusion_time_frac", "disturbance", "disturbance_window", "time_to_goal", "path_ratio")
 # the issue's targets for the paper's system against `direct`: metric → (better when lower, factor)
 RATIOS = {"collisions_per_episode": 5.0, "group_intrusions_per_episode": 10.0, "disturbance": 5.0}
+ALSO_RATIO = ("disturbance_window",)  # shown as a ratio too, no target
 
 
 def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, workers: int, out: Path,
@@ -38,6 +39,9 @@ def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, w
                 summary = run_experiment(scenario, planner, episodes, seed, workers, out, progress, backend=backend)
             results.setdefault(scenario.name, {})[planner] = summary
     return results
+
+
+NOT_RECORDED = {"mean": None, "ci95": [None, None]}  # a metric added after the summary was written
 
 
 def _cell(m: dict) -> str:
@@ -61,21 +65,21 @@ def render(results: dict[str, dict[str, dict]], command: str) -> str:
              "`seed` … `seed + episodes − 1`); `failed` counts episodes whose planner raised "
              "(recorded, not crashed). The ratio columns divide `direct`'s mean by the planner's "
              "(higher is better; the targets for `group-navigan` are ≥ 5× collisions, ≥ 10× intrusions, "
-             "≥ 5× disturbance); `time` is the planner's time to goal over `direct`'s. "
+             "≥ 5× disturbance; `window ÷` has none); `time` is the planner's time to goal over `direct`'s. "
              f"Code digest: `{code_digest()}` (`groupnav.nav.experiments.code_digest`); a row marked † "
              "was run by other code (`--any-code`), its digest after the mark.", ""]
     for scenario, by_planner in results.items():
         lines += [f"## {scenario}", "",
                   "| planner (episodes, failed) | " + " | ".join(SHOWN) + " | collisions ÷ | intrusions ÷ "
-                  "| disturbance ÷ | time × |",
-                  "|" + " --- |" * (len(SHOWN) + 5)]
+                  "| disturbance ÷ | window ÷ | time × |",
+                  "|" + " --- |" * (len(SHOWN) + 6)]
         direct = by_planner.get("direct")
         for planner, s in by_planner.items():
-            m = s["metrics"]
-            ratios = ["—"] * 4
+            m = {k: s["metrics"].get(k, NOT_RECORDED) for k in (*SHOWN, *RATIOS, *ALSO_RATIO)}
+            ratios = ["—"] * 5
             if direct is not None:
-                d = direct["metrics"]
-                ratios = [_ratio(d[k], m[k]) for k in RATIOS]
+                d = {k: direct["metrics"].get(k, NOT_RECORDED) for k in (*SHOWN, *RATIOS, *ALSO_RATIO)}
+                ratios = [_ratio(d[k], m[k]) for k in (*RATIOS, *ALSO_RATIO)]
                 t, t0 = m["time_to_goal"]["mean"], d["time_to_goal"]["mean"]
                 ratios.append("—" if t is None or not t0 else f"{t / t0:.2f}")
             stale = "" if s.get("code") == code_digest() else f" † {s.get('code', 'unrecorded')}"
