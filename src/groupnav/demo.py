@@ -24,7 +24,7 @@ from groupnav.viz.episode import animate, mp4_available, plot_trajectories
 
 DEMO_PLANNERS = ("direct", "sgan", "group-navigan")
 SHOWN = ("success", "time_to_goal", "collisions", "min_gap", "intimate_time_frac", "personal_time_frac",
-         "group_intrusions", "group_intrusion_time_frac", "disturbance", "path_ratio")
+         "group_intrusions", "group_intrusion_time_frac", "disturbance", "disturbance_window", "path_ratio")
 
 
 def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple[str, ...],

@@ -54,6 +54,11 @@ def test_cli_json_summary(tmp_path, capsys, monkeypatch):
     assert set(summary["metrics"]["min_gap"]) == {"mean", "ci95"}
     code = main(["nav", "run", "--scenario", str(scenario), "--planner", "teleport"])
     assert code == 2 and "valid: direct" in capsys.readouterr().err
+    base = ["nav", "run", "--scenario", str(scenario), "--planner", "direct", "--episodes", "1", "--json"]
+    assert main([*base, "--disturbance-window", "0"]) == 0
+    assert json.loads(capsys.readouterr().out)["metrics"]["disturbance_window"]["mean"] is None
+    assert main([*base, "--disturbance-window", "-1"]) == 2
+    assert "--disturbance-window: expected seconds >= 0" in capsys.readouterr().err
 
 
 def test_oracle_tracks_are_the_true_histories():

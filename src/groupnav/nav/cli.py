@@ -56,7 +56,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     parse_planners(args.planner)
     _check_counts(args)
     scenario = load_scenario(args.scenario)
-    config = _nav_config(args)
+    if args.disturbance_window < 0:
+        raise GroupnavError(f"--disturbance-window: expected seconds >= 0, got {args.disturbance_window}")
+    config = replace(_nav_config(args), disturbance_window=args.disturbance_window)
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
         with McapRecorder(args.mcap, scenario.segments()) as recorder:
             run_episode(scenario, args.seed, replace(config, counterfactual=False), on_step=recorder)
@@ -136,6 +138,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE",
                      help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig) or "
                      "local planner (LocalPlannerConfig) setting, repeatable")
+    run.add_argument("--disturbance-window", type=float, default=NavConfig.disturbance_window, metavar="S",
+                     help="seconds between the robot-free branches of the disturbance_window metric (0: none)")
     run.set_defaults(func=_cmd_run)
 
     compare = sub.add_parser("compare", help="paired per-seed differences between two runs' episodes")
