@@ -15,7 +15,7 @@ the walkers' reactions to each other: what a robot that changed people's walk by
 than that, once, would read.
 
 Not at 0 s: the walkers start in exact formations with velocities exactly toward their
-goals, where the Moussaïd interaction's side (the sign of its angle) is undecided for a
+goals, where (by an ad-hoc check of the first step) the Moussaïd interaction's side (the sign of its angle) is undecided for a
 walker right behind another; a nudge then picks the side, which no robot does, since the
 first step decides it in every run alike.
 """

@@ -19,9 +19,10 @@ from groupnav.sim.scenario import load_scenario
 TABLE_SCENARIOS = ("paper-6groups", "paper-2groups")
 SHOWN = ("success_rate", "collisions_per_episode", "min_gap", "intimate_time_frac", "group_intrusions_per_episode",
          "group_intrusion_time_frac", "disturbance", "disturbance_window", "time_to_goal", "path_ratio")
-# the issue's targets for the paper's system against `direct`: metric → (better when lower, factor)
-RATIOS = {"collisions_per_episode": 5.0, "group_intrusions_per_episode": 10.0, "disturbance": 5.0}
-ALSO_RATIO = ("disturbance_window",)  # shown as a ratio too, no target
+# metrics also shown as `direct`'s mean over the planner's, and their columns; the issue's targets
+# for the paper's system are >= 5x collisions, >= 10x intrusions, >= 5x disturbance (the window: none)
+RATIOS = {"collisions_per_episode": "collisions ÷", "group_intrusions_per_episode": "intrusions ÷",
+          "disturbance": "disturbance ÷", "disturbance_window": "window ÷"}
 
 
 def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, workers: int, out: Path,
@@ -42,6 +43,11 @@ def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, w
 
 
 NOT_RECORDED = {"mean": None, "ci95": [None, None]}  # a metric added after the summary was written
+
+
+def _metrics(summary: dict) -> dict:
+    """The summary's metrics that the report shows, ``NOT_RECORDED`` where it has none."""
+    return {k: summary["metrics"].get(k, NOT_RECORDED) for k in (*SHOWN, *RATIOS)}
 
 
 def _cell(m: dict) -> str:
@@ -70,16 +76,15 @@ def render(results: dict[str, dict[str, dict]], command: str) -> str:
              "was run by other code (`--any-code`), its digest after the mark.", ""]
     for scenario, by_planner in results.items():
         lines += [f"## {scenario}", "",
-                  "| planner (episodes, failed) | " + " | ".join(SHOWN) + " | collisions ÷ | intrusions ÷ "
-                  "| disturbance ÷ | window ÷ | time × |",
-                  "|" + " --- |" * (len(SHOWN) + 6)]
+                  "| planner (episodes, failed) | " + " | ".join([*SHOWN, *RATIOS.values(), "time ×"]) + " |",
+                  "|" + " --- |" * (len(SHOWN) + len(RATIOS) + 2)]
         direct = by_planner.get("direct")
         for planner, s in by_planner.items():
-            m = {k: s["metrics"].get(k, NOT_RECORDED) for k in (*SHOWN, *RATIOS, *ALSO_RATIO)}
-            ratios = ["—"] * 5
+            m = _metrics(s)
+            ratios = ["—"] * (len(RATIOS) + 1)
             if direct is not None:
-                d = {k: direct["metrics"].get(k, NOT_RECORDED) for k in (*SHOWN, *RATIOS, *ALSO_RATIO)}
-                ratios = [_ratio(d[k], m[k]) for k in (*RATIOS, *ALSO_RATIO)]
+                d = _metrics(direct)
+                ratios = [_ratio(d[k], m[k]) for k in RATIOS]
                 t, t0 = m["time_to_goal"]["mean"], d["time_to_goal"]["mean"]
                 ratios.append("—" if t is None or not t0 else f"{t / t0:.2f}")
             stale = "" if s.get("code") == code_digest() else f" † {s.get('code', 'unrecorded')}"
