@@ -1,7 +1,8 @@
 """How far the crowd's walk drifts when one walker starts a hair off: the disturbance metric's floor.
 
 Usage: python scripts/crowd_sensitivity.py [--scenario S] [--seed N] [--episodes N]
-[--nudge M[,M...]] [--walkers K] [--at S] [--window S] [--duration S] [--json]
+[--nudge M[,M...]] [--walkers K] [--at S] [--window S] [--duration S]
+[--set crowd.KEY=VALUE ...] [--json]
 
 Per seed, the robot-free episode (the robot invisible and parked: the counterfactual
 ``nav run`` compares against) is run as it is and again with ``--walkers`` walkers, drawn
@@ -18,12 +19,16 @@ Not at 0 s: the walkers start in exact formations with velocities exactly toward
 goals, where (by an ad-hoc check of the first step) the Moussaïd interaction's side (the sign of its angle) is undecided for a
 walker right behind another; a nudge then picks the side, which no robot does, since the
 first step decides it in every run alike.
+
+``--set crowd.KEY=VALUE`` changes a constant of the crowd model (any
+``SocialForceParams`` field) in both runs, to see which of its terms amplify: e.g.
+``--set crowd.gaze_factor=0`` walks without the groups' gaze force.
 """
 
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 from _episodes import print_report
@@ -31,18 +36,20 @@ from tqdm import tqdm
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, disturbance, mean_ci95, window_disturbance
+from groupnav.overrides import parse_overrides
+from groupnav.sim.crowd import SocialForceParams
 from groupnav.sim.robot import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
 
 
 def robot_free_walk(scenario: Scenario, seed: int, steps: int, nudge: tuple[int, float] | None = None,
-                    at: int = 0) -> np.ndarray:
+                    at: int = 0, params: SocialForceParams | None = None) -> np.ndarray:
     """Positions (steps, N, 2) of the walkers present at the start of the robot-free episode,
     NaN where absent; with ``nudge`` (walkers, metres), that many walkers of the crowd
     before step ``at`` are moved that far (drawn from ``seed``: the same walkers and
-    directions for every size)."""
-    world = World(replace(scenario, robot=replace(scenario.robot, visible=False)), seed=seed)
+    directions for every size); ``params`` the crowd model's constants (None: its defaults)."""
+    world = World(replace(scenario, robot=replace(scenario.robot, visible=False)), params=params, seed=seed)
     ids = world.ground_truth().ids.copy()
     xy = np.full((steps, len(ids), 2), np.nan)
     for t in range(steps):
@@ -84,6 +91,13 @@ def parse_sizes(text: str) -> list[float]:
     return sizes
 
 
+def crowd_params(items: list[str]) -> SocialForceParams:
+    """SocialForceParams with ``crowd.KEY=VALUE`` overrides."""
+    known = {f"crowd.{f.name}": type(f.default) for f in fields(SocialForceParams)}
+    values = parse_overrides(items, known, "crowd.KEY=VALUE", "SocialForceParams")
+    return SocialForceParams(**{key.removeprefix("crowd."): value for key, value in values.items()})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper-6groups")
@@ -94,10 +108,13 @@ def main() -> None:
     parser.add_argument("--at", type=float, default=2.0, help="seconds into the episode of the nudge")
     parser.add_argument("--window", type=float, default=2.0, help="seconds after the nudge of the second figure")
     parser.add_argument("--duration", type=float, default=24.0, help="seconds compared (about an episode's length)")
+    parser.add_argument("--set", action="append", default=[], metavar="crowd.KEY=VALUE",
+                        help="a crowd model constant (SocialForceParams field) for both runs; repeatable")
     parser.add_argument("--json", action="store_true", help="print the summary and every episode as JSON")
     args = parser.parse_args()
     try:
         sizes = parse_sizes(args.nudge)
+        params = crowd_params(args.set)
         if args.walkers < 1 or args.episodes < 1 or not 0 <= args.at < args.at + args.window <= args.duration:
             raise GroupnavError("--walkers and --episodes must be >= 1, --at >= 0, --window > 0 and --at + --window "
                                 "at most --duration")
@@ -109,14 +126,16 @@ def main() -> None:
     end = min(at + int(round(args.window / scenario.dt)), steps - 1)
     rows = []
     for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="episodes"):
-        base = robot_free_walk(scenario, seed, steps)
+        base = robot_free_walk(scenario, seed, steps, params=params)
         row = {"seed": seed}
         for size in sizes:
-            walk = robot_free_walk(scenario, seed, steps, (args.walkers, size), at)
+            walk = robot_free_walk(scenario, seed, steps, (args.walkers, size), at, params)
             row[str(size)], row[f"{size} window"] = deviation(scenario, base, walk, end)
         rows.append(row)
     summary = {"scenario": args.scenario, "seeds": [args.seed, args.seed + args.episodes - 1],
                "walkers": args.walkers, "at_s": at * scenario.dt, "window_s": (end - at) * scenario.dt,
+               "crowd": {f.name: getattr(params, f.name) for f in fields(params)
+                         if getattr(params, f.name) != f.default},  # the constants --set changed
                "duration_s": steps * scenario.dt, "deviation": {}, "window": {}}
     for size in sizes:
         for key, column in (("deviation", str(size)), ("window", f"{size} window")):

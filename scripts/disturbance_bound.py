@@ -2,7 +2,7 @@
 
 Usage: python scripts/disturbance_bound.py [--scenario S] [--seed N] [--episodes N]
 [--deadline S] [--replan S] [--forecast true|cv] [--cell M] [--layer S] [--samples K]
-[--margin M] [--time-weight W] [--json]
+[--margin M] [--time-weight W] [--window S] [--json]
 
 The robot sees the future: every ``--replan`` seconds it copies the world, runs the copy
 on with the robot invisible (the crowd's future as it would be from now without it),
@@ -135,15 +135,18 @@ FORECASTS = {"true": robot_free_future, "cv": constant_velocity_future}
 
 
 def run_clairvoyant(scenario: Scenario, seed: int, deadline: float, replan: float, forecast: str, search: Search,
-                    params: SocialForceParams) -> dict:
+                    params: SocialForceParams, window: float = 2.0) -> dict:
     """Drives the robot along least-force paths (linear between layers), planned at the start
     and again every ``replan`` s (0: never) on the ``forecast`` of the crowd as it is then,
-    and scores the episode with its robot-free counterfactual, as ``run_episode`` does."""
+    and scores the episode with its robot-free counterfactual and, every ``window`` s (0:
+    none), robot-free branches (``disturbance_window``), as ``run_episode`` does."""
     world = World(scenario, seed=seed, params=params)
     per_layer = int(round(search.layer / scenario.dt))
     every = int(round(replan / search.layer)) if replan > 0 else None
     total_layers = int(deadline / search.layer)
     records, path, at, forces = [], None, 0, []
+    every_window = int(round(window / scenario.dt))
+    branches = []  # (step, a copy of the world then), as in run_episode
     for k in range(total_layers):
         if path is None or (every and k % every == 0) or at + 1 >= len(path):
             layers = total_layers - k
@@ -162,6 +165,8 @@ def run_clairvoyant(scenario: Scenario, seed: int, deadline: float, replan: floa
         speed = float(np.linalg.norm(move)) / scenario.dt
         yaw = math.atan2(move[1], move[0]) if speed > 1e-9 else world.robot.pose[2]
         for s in range(per_layer):
+            if every_window and len(records) % every_window == 0:
+                branches.append((len(records), copy.deepcopy(world)))
             records.append(world.ground_truth())
             world.robot.pose[:] = (*(a + s * move), yaw)
             world.robot.v, world.robot.omega = speed, 0.0
@@ -171,11 +176,12 @@ def run_clairvoyant(scenario: Scenario, seed: int, deadline: float, replan: floa
         if world.robot_at_goal():
             break
     records.append(world.ground_truth())
-    trace, m = score_records(scenario, seed, records, world.robot.limits.radius, world.robot_goal.copy())
+    trace, m = score_records(scenario, seed, records, world.robot.limits.radius, world.robot_goal.copy(),
+                             branches=branches, window=every_window)
     speed = np.linalg.norm(np.diff(trace.robot_xy, axis=0), axis=1) / trace.dt
     return {"seed": seed, "planned": True, "plans": len(forces), "first_plan_force_integral": forces[0],
             "still_time_frac": float((speed < 0.1).mean()),
-            **{k: m[k] for k in ("success", "collisions", "min_gap", "disturbance", "time_to_goal",
+            **{k: m[k] for k in ("success", "collisions", "min_gap", "disturbance", "disturbance_window", "time_to_goal",
                                  "group_intrusions", "path_ratio", "personal_time_frac")}}
 
 
@@ -194,20 +200,23 @@ def main() -> None:
     parser.add_argument("--margin", type=float, default=Search.margin, help="least gap to any walker in the plan (m)")
     parser.add_argument("--time-weight", type=float, default=Search.time_weight,
                         help="cost of a second, in m/s of force integral")
+    parser.add_argument("--window", type=float, default=2.0,
+                        help="seconds between the robot-free branches of disturbance_window (0: none)")
     parser.add_argument("--json", action="store_true", help="print the summary and every episode as JSON")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     per_layer = round(args.layer / scenario.dt)
     if args.cell <= 0 or per_layer < 1 or abs(per_layer * scenario.dt - args.layer) > 1e-9:
         parser.error(f"--cell must be > 0 and --layer a multiple of the scenario's step ({scenario.dt} s)")
-    if not 1 <= args.samples <= per_layer or args.deadline <= 0 or args.replan < 0:
-        parser.error(f"--samples must be 1 … {per_layer} (steps per layer), --deadline > 0 and --replan ≥ 0")
+    if not 1 <= args.samples <= per_layer or args.deadline <= 0 or args.replan < 0 or args.window < 0:
+        parser.error(f"--samples must be 1 … {per_layer} (steps per layer), --deadline > 0, --replan ≥ 0 "
+                     "and --window ≥ 0")
     if args.replan > 0 and (round(args.replan / args.layer) < 1
                             or abs(round(args.replan / args.layer) * args.layer - args.replan) > 1e-9):
         parser.error(f"--replan must be 0 or a multiple of --layer ({args.layer} s)")
     search = Search(args.cell, args.layer, args.samples, args.margin, args.time_weight)
     params = SocialForceParams()
-    rows = [run_clairvoyant(scenario, seed, args.deadline, args.replan, args.forecast, search, params)
+    rows = [run_clairvoyant(scenario, seed, args.deadline, args.replan, args.forecast, search, params, args.window)
             for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="episodes")]
     ok = [r for r in rows if r["planned"]]
 
@@ -218,7 +227,8 @@ def main() -> None:
     summary = {"scenario": scenario.name, "seeds": [args.seed, args.seed + args.episodes - 1],
                "deadline_s": args.deadline, "replan_s": args.replan, "forecast": args.forecast, **asdict(search),
                "planned": len(ok), "episodes": len(rows), "success_rate": mean("success"),
-               **{k: mean(k) for k in ("disturbance", "collisions", "time_to_goal", "group_intrusions", "path_ratio",
+               "window_s": args.window,
+               **{k: mean(k) for k in ("disturbance", "disturbance_window", "collisions", "time_to_goal", "group_intrusions", "path_ratio",
                                        "still_time_frac", "personal_time_frac")}}
     print_report({"summary": summary, "episodes": rows}, args.json)
 
