@@ -87,13 +87,48 @@ def test_only_a_group_ahead_walking_the_robots_way_is_followed():
     together = np.ones((3, 3), bool)
     members, predictor_goal, slot = planner.followed_group(_scene(*pair(0.5, 1.0)), together, goal)
     assert members.tolist() == [1, 2]
-    np.testing.assert_allclose(slot, [4.0 - 3.0, 0.85], atol=1e-9)  # follow_distance behind the centre
+    np.testing.assert_allclose(slot, [4.0 - planner.config.follow_distance, 0.85], atol=1e-9)  # behind the centre
     np.testing.assert_allclose(predictor_goal, slot + [3.2, 0.0], atol=1e-9)  # where the slot is in 3.2 s
     assert planner.followed_group(_scene(*pair(0.5, -1.0)), together, goal) is None  # walking against
     assert planner.followed_group(_scene(*pair(4.0, 1.0)), together, goal) is None  # too far aside
     assert planner.followed_group(_scene(*pair(0.5, 0.1)), together, goal) is None  # standing about
     alone = np.eye(3, dtype=bool)
     assert planner.followed_group(_scene(*pair(0.5, 1.0)), alone, goal) is None  # two walkers, no group
+
+
+def test_a_group_too_slow_for_the_deadline_is_not_followed():
+    """At 0.8 m/s the group needs 13.75 s for the 11 m from the robot to the goal: followed
+    with 14 s left, not with 13 s, and at any time with no deadline."""
+    planner = SocialPlanner(ConstantVelocityPredictor())
+    goal = np.array([11.0, 0.0])
+    group = _scene(track(1, (4.0, 0.5), (0.8, 0.0)), track(2, (4.0, 1.2), (0.8, 0.0)))
+    together = np.ones((3, 3), bool)
+    assert planner.followed_group(group, together, goal, time_left=14.0) is not None
+    assert planner.followed_group(group, together, goal, time_left=13.0) is None
+    assert planner.followed_group(group, together, goal) is not None
+
+
+def test_the_deadline_is_set_by_the_first_plan():
+    """follow_time_budget times the straight-line time at top speed from where it first planned."""
+    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(follow_time_budget=1.5, top_speed=0.5))
+    planner.plan(2.0, robot_history(), [track(1, (5.0, 3.0), (0.0, -1.0))], np.array([10.0, 0.0]))
+    assert planner.deadline == 2.0 + 1.5 * 10.0 / 0.5
+    planner.plan(2.4, robot_history() + [0.4, 0.0], [track(1, (5.0, 3.0), (0.0, -1.0))], np.array([10.0, 0.0]))
+    assert planner.deadline == 32.0
+    never = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(follow_time_budget=0.0))
+    never.plan(2.0, robot_history(), [track(1, (5.0, 3.0), (0.0, -1.0))], np.array([10.0, 0.0]))
+    assert never.deadline == np.inf
+
+
+def test_bad_following_settings_are_refused_by_name():
+    import pytest
+
+    from groupnav.errors import GroupnavError
+
+    with pytest.raises(GroupnavError, match="top_speed"):
+        SocialPlannerConfig(top_speed=0.0)
+    with pytest.raises(GroupnavError, match="follow_time_budget"):
+        SocialPlannerConfig(follow_time_budget=-1.0)
 
 
 def test_following_ends_for_a_group_that_will_walk_into_the_slot():

@@ -63,6 +63,14 @@ class SocialPlannerConfig:
     follow_lateral: float = 3.0  # m off the line to the goal
     follow_distance: float = 3.0  # m behind the group's centre (2 m pushes its members on)
     follow_min_speed: float = 0.6  # m/s; a slower group is passed, not followed (else the robot crawls)
+    # Behind a group the robot walks at the group's pace. With a deadline it follows one only
+    # while, at that pace (top_speed at most), it would still reach the goal by then:
+    # follow_time_budget times the straight-line time at top_speed from where it first planned.
+    # 0, the default: no deadline. With follow_distance 6 m a budget of 1.4 keeps success on
+    # paper-6groups and halves the disturbance there, but doubles it on paper-2groups, where
+    # following a slow group is what keeps the robot out of people (docs/navigation.md).
+    follow_time_budget: float = 0.0
+    top_speed: float = 1.0  # m/s, the robot's
     # A group walking at the robot (within join_angle_deg of the opposite of the goal
     # direction) that will pass within yield_distance of the slot (centres, constant
     # velocity, over yield_horizon) ends the following: behind the followed group the robot
@@ -84,6 +92,11 @@ class SocialPlannerConfig:
     # the robot could get there.
     obstacle_reach_speed: float = 1.0  # m/s, the robot's top speed
     obstacle_reach_margin: float = 1.0  # m
+
+    def __post_init__(self) -> None:
+        if self.top_speed <= 0 or self.follow_time_budget < 0:
+            raise GroupnavError(f"social: top_speed must be > 0 and follow_time_budget >= 0, got {self.top_speed} "
+                                f"and {self.follow_time_budget}")
 
 
 @dataclass(frozen=True)
@@ -132,6 +145,7 @@ class SocialPlanner:
         self.config = config
         self.pred_len = pred_len
         self.rng = np.random.default_rng(seed)
+        self.deadline = np.inf  # s; set by the first plan (SocialPlannerConfig.follow_time_budget)
 
     def robot_subgoal(self, position: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The navigation goal, brought within the prediction horizon's reach: predictors are
@@ -149,6 +163,8 @@ class SocialPlanner:
         c = self.config
         goal = np.asarray(goal, float)
         here = robot_history[-1]
+        if not np.isfinite(self.deadline) and c.follow_time_budget > 0:
+            self.deadline = stamp + c.follow_time_budget * float(np.linalg.norm(goal - here)) / c.top_speed
         histories = np.stack([t.history for t in tracks]) if tracks else np.zeros((0, HISTORY, 2))
         if not np.isfinite(histories).all() or not np.isfinite(robot_history).all():
             bad = [t.id for t, h in zip(tracks, histories) if not np.isfinite(h).all()]
@@ -177,7 +193,7 @@ class SocialPlanner:
         if flags is not None:
             i, j = np.nonzero(np.triu(flags[1:, 1:], k=1))  # before the robot joins any group below
             pairs = np.stack([ids[i], ids[j]], axis=1)
-        followed = self.followed_group(obs[0], flags, goal) if follows else None
+        followed = self.followed_group(obs[0], flags, goal, self.deadline - stamp) if follows else None
         if followed is not None:
             members, goals[0, 0], slot = followed
             flags[0, members] = flags[members, 0] = True
@@ -196,13 +212,14 @@ class SocialPlanner:
                         speed_limit,
                         None if followed is None else ids[followed[0] - 1], pairs)
 
-    def followed_group(self, scene: np.ndarray, flags: np.ndarray, goal: np.ndarray
+    def followed_group(self, scene: np.ndarray, flags: np.ndarray, goal: np.ndarray, time_left: float = np.inf
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The group to follow (agent rows), the robot's goal for the predictor and the slot
         behind the group now; None when no group qualifies.
 
-        ``scene`` (N, 8, 2) with the robot in row 0; ``flags`` I_ij among the pedestrians.
-        The nearest qualifying group ahead wins.
+        ``scene`` (N, 8, 2) with the robot in row 0; ``flags`` I_ij among the pedestrians;
+        ``time_left`` (s) until the deadline: a group too slow to reach the goal by then at its
+        pace is not followed. The nearest qualifying group ahead wins.
         """
         c = self.config
         here = scene[0, -1]
@@ -223,8 +240,9 @@ class SocialPlanner:
         lateral = np.abs(offset[:, 0] * u[1] - offset[:, 1] * u[0])
         speed = np.linalg.norm(velocity, axis=1)
         cos_angle = (velocity @ u) / np.maximum(speed, 1e-9)
+        in_time = goal_dist <= np.minimum(speed, c.top_speed) * time_left
         ok = ((sizes >= 2) & (speed >= c.follow_min_speed) & (cos_angle >= np.cos(np.deg2rad(c.join_angle_deg)))
-              & (ahead > 0) & (ahead <= min(c.follow_range, goal_dist)) & (lateral <= c.follow_lateral))
+              & (ahead > 0) & (ahead <= min(c.follow_range, goal_dist)) & (lateral <= c.follow_lateral) & in_time)
         if not ok.any():
             return None
         best = np.flatnonzero(ok)[np.argmin(ahead[ok])]
