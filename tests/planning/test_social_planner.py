@@ -1,5 +1,7 @@
 import numpy as np
+import pytest
 
+from groupnav.errors import GroupnavError
 from groupnav.perception.types import Track
 from groupnav.planning.social import RobotHistory, SocialPlanner, SocialPlannerConfig
 from groupnav.predict.baselines import ConstantVelocityPredictor
@@ -121,10 +123,6 @@ def test_the_deadline_is_set_by_the_first_plan():
 
 
 def test_bad_following_settings_are_refused_by_name():
-    import pytest
-
-    from groupnav.errors import GroupnavError
-
     with pytest.raises(GroupnavError, match="top_speed"):
         SocialPlannerConfig(top_speed=0.0)
     with pytest.raises(GroupnavError, match="follow_time_budget"):
