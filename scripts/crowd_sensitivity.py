@@ -36,7 +36,7 @@ from tqdm import tqdm
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, disturbance, mean_ci95, window_disturbance
-from groupnav.overrides import parse_overrides
+from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.sim.crowd import SocialForceParams
 from groupnav.sim.robot import Command
 from groupnav.sim.scenario import Scenario, load_scenario
@@ -93,8 +93,8 @@ def parse_sizes(text: str) -> list[float]:
 
 def crowd_params(items: list[str]) -> SocialForceParams:
     """SocialForceParams with ``crowd.KEY=VALUE`` overrides."""
-    known = {f"crowd.{f.name}": type(f.default) for f in fields(SocialForceParams)}
-    values = parse_overrides(items, known, "crowd.KEY=VALUE", "SocialForceParams")
+    values = parse_overrides(items, settable_fields(SocialForceParams, "crowd."), "crowd.KEY=VALUE",
+                             "SocialForceParams")
     return SocialForceParams(**{key.removeprefix("crowd."): value for key, value in values.items()})
 
 

@@ -1,7 +1,25 @@
+from dataclasses import dataclass, field
+
 import pytest
 
 from groupnav.errors import GroupnavError
-from groupnav.overrides import coerce_value, parse_overrides
+from groupnav.overrides import coerce_value, parse_overrides, settable_fields
+
+
+@dataclass(frozen=True)
+class _Inner:
+    x: float = 1.0
+
+
+@dataclass
+class _Config:
+    rate: float = 2.5
+    count: int = 3
+    on: bool = True
+    name: str = "a"
+    scales: tuple = (1.0, 0.5)
+    inner: _Inner = field(default_factory=_Inner)
+    nested: _Inner = _Inner()
 
 
 def test_overrides_take_the_field_types():
@@ -19,3 +37,8 @@ def test_bad_overrides_name_the_item_and_what_was_expected():
         coerce_value("a", "x", int)
     with pytest.raises(GroupnavError, match="--set b=maybe: expected a bool"):
         coerce_value("b", "maybe", bool)
+
+
+def test_settable_fields_are_the_scalar_and_tuple_ones_with_their_types():
+    assert settable_fields(_Config, "cfg.") == {"cfg.rate": float, "cfg.count": int, "cfg.on": bool,
+                                                "cfg.name": str, "cfg.scales": tuple}

@@ -3,8 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from dataclasses import fields
 
 from groupnav.errors import GroupnavError
+
+SETTABLE = (bool, int, float, str, tuple)  # the kinds coerce_value reads
+
+
+def settable_fields(config_class: type, prefix: str = "") -> dict[str, type]:
+    """``{prefix + name: type}`` for the fields of a dataclass that ``--set`` can take: those
+    with a default of a kind in ``SETTABLE`` (not nested configs or default factories)."""
+    return {prefix + f.name: type(f.default) for f in fields(config_class) if type(f.default) in SETTABLE}
 
 
 def coerce_value(name: str, raw: str, kind: type):

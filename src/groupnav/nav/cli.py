@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import fields, replace
+from dataclasses import replace
 from pathlib import Path
 
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
 from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, planner_local_config, run_episode
-from groupnav.overrides import parse_overrides
+from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.planning.local import LocalPlannerConfig
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.planning.spacetime import SpaceTimeConfig
@@ -31,10 +31,8 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
     local.KEY=VALUE (SocialPlannerConfig, SpaceTimeConfig and LocalPlannerConfig fields)."""
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
-    known = {f"{prefix}.{f.name}": type(f.default) for prefix, cls in (("social", SocialPlannerConfig),
-                                                                      ("spacetime", SpaceTimeConfig),
-                                                                      ("local", LocalPlannerConfig))
-             for f in fields(cls) if f.name != "library"}
+    known = {**settable_fields(SocialPlannerConfig, "social."), **settable_fields(SpaceTimeConfig, "spacetime."),
+             **settable_fields(LocalPlannerConfig, "local.")}
     values: dict[str, dict] = {"social": {}, "spacetime": {}, "local": {}}
     for key, value in parse_overrides(args.set, known, "social.KEY=VALUE, spacetime.KEY=VALUE or local.KEY=VALUE").items():
         prefix, _, name = key.partition(".")

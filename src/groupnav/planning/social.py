@@ -70,7 +70,7 @@ class SocialPlannerConfig:
     # paper-6groups and halves the disturbance there, but doubles it on paper-2groups, where
     # following a slow group is what keeps the robot out of people (docs/navigation.md).
     follow_time_budget: float = 0.0
-    top_speed: float = 1.0  # m/s, the robot's
+    top_speed: float = 1.0  # m/s, the robot's (also the reach of the virtual obstacles below)
     # A group walking at the robot (within join_angle_deg of the opposite of the goal
     # direction) that will pass within yield_distance of the slot (centres, constant
     # velocity, over yield_horizon) ends the following: behind the followed group the robot
@@ -87,10 +87,9 @@ class SocialPlannerConfig:
     group_space_obstacles: bool = False
     obstacle_horizon: float = 1.2  # s of each predicted path (3 steps of 0.4 s)
     obstacle_spacing: float = 0.1  # m between the points laid along a segment
-    # A point predicted t seconds ahead is kept only within obstacle_reach_speed · t +
+    # A point predicted t seconds ahead is kept only within top_speed · t +
     # obstacle_reach_margin of the robot: further away, the person has moved on before
     # the robot could get there.
-    obstacle_reach_speed: float = 1.0  # m/s, the robot's top speed
     obstacle_reach_margin: float = 1.0  # m
 
     def __post_init__(self) -> None:
@@ -286,7 +285,7 @@ class SocialPlanner:
         t_start, t_end = np.concatenate(t_start), np.concatenate(t_end)
         when = t_start[seg] + w * (t_end[seg] - t_start[seg])
         # A predicted position matters only if the robot could be there by then.
-        reachable = np.linalg.norm(points - now[0], axis=1) <= c.obstacle_reach_speed * when + c.obstacle_reach_margin
+        reachable = np.linalg.norm(points - now[0], axis=1) <= c.top_speed * when + c.obstacle_reach_margin
         return points[reachable]
 
     def group_flags(self, obs: np.ndarray, goal: np.ndarray, pedestrian_groups: np.ndarray | None = None) -> np.ndarray:

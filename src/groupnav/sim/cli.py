@@ -9,12 +9,12 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
-from dataclasses import fields, replace
+from dataclasses import replace
 
 import numpy as np
 
 from groupnav.errors import GroupnavError
-from groupnav.overrides import parse_overrides
+from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.perception import DetectorConfig, Perception
 from groupnav.perception.tracker import TrackerConfig
 from groupnav.report import markdown_table, print_json
@@ -138,8 +138,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def tracker_config(overrides: list[str]) -> TrackerConfig:
     """TrackerConfig with ``--set KEY=VALUE`` overrides of its numeric fields."""
-    known = {f.name: type(f.default) for f in fields(TrackerConfig) if isinstance(f.default, (int, float))}
-    values = parse_overrides(overrides, known, "KEY=VALUE", "TrackerConfig")
+    values = parse_overrides(overrides, settable_fields(TrackerConfig), "KEY=VALUE", "TrackerConfig")
     return replace(TrackerConfig(), **values)
 
 
