@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -75,7 +77,11 @@ def test_follows_a_group_walking_toward_the_goal():
     assert wp.source == "following" and sorted(wp.followed_ids) == [1, 2]
     assert wp.position[1] > 0.4  # drawn towards the group's line (y 1.2-1.9), not the goal's (y 0)
     assert wp.position[0] < 3.5 - 0.5  # and kept behind it
-    assert 0.8 < wp.speed_limit < 1.6  # the group's pace (0.8 m/s) plus the gap to its slot closing
+    assert wp.speed_limit < 0.8  # below the group's pace: the slot is 6 m behind its centre, behind the robot
+    close = SocialPlanner(planner.predictor, SocialPlannerConfig(follow_distance=2.0, follow_min_distance=0.0,
+                                                                  follow_time_budget=0.0))
+    near = close.plan(0.0, robot_history(speed=0.8), group, np.array([15.0, 0.0]))
+    assert near.source == "following" and 0.8 < near.speed_limit < 1.6  # the pace plus the gap to the slot closing
     assert wp.same_group[0, 1:].all() and wp.same_group[1:, 0].all()  # the robot joined the group
     assert wp.group_pairs.tolist() == [[1, 2]]  # the pedestrians' pairs, by track id, without the robot
     nobody = planner.plan(0.0, robot_history(speed=0.8), [track(3, (3.5, 1.2), (-0.8, 0.0))], np.array([15.0, 0.0]))
@@ -99,15 +105,31 @@ def test_only_a_group_ahead_walking_the_robots_way_is_followed():
 
 
 def test_a_group_too_slow_for_the_deadline_is_not_followed():
-    """At 0.8 m/s the group needs 13.75 s for the 11 m from the robot to the goal: followed
-    with 14 s left, not with 13 s, and at any time with no deadline."""
-    planner = SocialPlanner(ConstantVelocityPredictor())
+    """At 0.8 m/s, from the slot 3 m behind the centre (4 m ahead of the robot), the robot needs
+    (11 + 3 − 4) / 0.8 = 12.5 s for the 11 m to the goal: followed with 12.6 s left, not with
+    12.4 s, and at any time with no deadline."""
+    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(follow_distance=3.0, follow_min_distance=0))
     goal = np.array([11.0, 0.0])
     group = _scene(track(1, (4.0, 0.5), (0.8, 0.0)), track(2, (4.0, 1.2), (0.8, 0.0)))
     together = np.ones((3, 3), bool)
-    assert planner.followed_group(group, together, goal, time_left=14.0) is not None
-    assert planner.followed_group(group, together, goal, time_left=13.0) is None
+    assert planner.followed_group(group, together, goal, time_left=12.6) is not None
+    assert planner.followed_group(group, together, goal, time_left=12.4) is None
     assert planner.followed_group(group, together, goal) is not None
+
+
+def test_with_a_deadline_the_slot_is_as_far_back_as_it_allows():
+    """Between follow_min_distance and follow_distance: with t s left the robot can be
+    4 + 0.8 t − 11 m behind the centre and still arrive in time."""
+    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(follow_distance=6.0,
+                                                                             follow_min_distance=3.0))
+    goal = np.array([11.0, 0.0])
+    group = _scene(track(1, (4.0, 0.5), (0.8, 0.0)), track(2, (4.0, 1.2), (0.8, 0.0)))
+    together = np.ones((3, 3), bool)
+    slot_at = lambda left: planner.followed_group(group, together, goal, time_left=left)[2]  # noqa: E731
+    np.testing.assert_allclose(slot_at(20.0), [4.0 - 6.0, 0.85], atol=1e-9)  # time enough: follow_distance
+    np.testing.assert_allclose(slot_at(14.0), [4.0 - 4.2, 0.85], atol=1e-9)
+    np.testing.assert_allclose(slot_at(12.5), [4.0 - 3.0, 0.85], atol=1e-9)
+    assert planner.followed_group(group, together, goal, time_left=12.4) is None  # not even 3 m behind
 
 
 def test_the_deadline_is_set_by_the_first_plan():
@@ -127,10 +149,13 @@ def test_bad_following_settings_are_refused_by_name():
         SocialPlannerConfig(top_speed=0.0)
     with pytest.raises(GroupnavError, match="follow_time_budget"):
         SocialPlannerConfig(follow_time_budget=-1.0)
+    with pytest.raises(GroupnavError, match="follow_min_distance"):
+        SocialPlannerConfig(follow_distance=3.0, follow_min_distance=4.0)
 
 
 def test_following_ends_for_a_group_that_will_walk_into_the_slot():
-    planner = SocialPlanner(ConstantVelocityPredictor())
+    slot_3m = SocialPlannerConfig(follow_distance=3.0, follow_min_distance=0.0)
+    planner = SocialPlanner(ConstantVelocityPredictor(), slot_3m)
     goal = np.array([15.0, 0.0])
     followed = [track(1, (4.0, 0.5), (1.0, 0.0)), track(2, (4.0, 1.2), (1.0, 0.0))]  # slot (1, 0.85)
     oncoming = lambda x, y: [track(3, (x, y), (-1.0, 0.0)), track(4, (x, y + 0.7), (-1.0, 0.0))]  # noqa: E731
@@ -139,7 +164,7 @@ def test_following_ends_for_a_group_that_will_walk_into_the_slot():
     assert planner.followed_group(_scene(*followed, *oncoming(10.0, 0.8)), groups, goal) is None  # 1 m apart at 4 s
     assert planner.followed_group(_scene(*followed, *oncoming(10.0, 3.2)), groups, goal) is not None  # 2.7 m aside
     assert planner.followed_group(_scene(*followed, *oncoming(14.0, 0.8)), groups, goal) is not None  # 5 m at 4 s
-    off = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(yield_distance=0.0))
+    off = SocialPlanner(ConstantVelocityPredictor(), replace(slot_3m, yield_distance=0.0))
     assert off.followed_group(_scene(*followed, *oncoming(10.0, 0.8)), groups, goal) is not None
 
 

@@ -61,15 +61,19 @@ class SocialPlannerConfig:
     follow_groups: bool = True
     follow_range: float = 6.0  # m ahead along the goal direction
     follow_lateral: float = 3.0  # m off the line to the goal
-    follow_distance: float = 3.0  # m behind the group's centre (2 m pushes its members on)
     follow_min_speed: float = 0.6  # m/s; a slower group is passed, not followed (else the robot crawls)
-    # Behind a group the robot walks at the group's pace. With a deadline it follows one only
-    # while, at that pace (top_speed at most), it would still reach the goal by then:
-    # follow_time_budget times the straight-line time at top_speed from where it first planned.
-    # 0, the default: no deadline. With follow_distance 6 m a budget of 1.4 keeps success on
-    # paper-6groups and halves the disturbance there, but doubles it on paper-2groups, where
-    # following a slow group is what keeps the robot out of people (docs/navigation.md).
-    follow_time_budget: float = 0.0
+    # Behind a group the robot walks at the group's pace, and the slot is as far back as
+    # still reaches the goal by the deadline at that pace (top_speed at most): between
+    # follow_min_distance (0: follow_distance) and follow_distance behind the group's centre.
+    # A group too slow even for follow_min_distance is not followed. The deadline is
+    # follow_time_budget times the straight-line time at top_speed from where the robot first
+    # planned; 0: none, the slot at follow_distance. Someone close behind a walker pushes him
+    # on, and a crowd passes that on: from 6 m back the robot disturbs paper-6groups far less
+    # than from 3 m, and the deadline keeps it on time (docs/navigation.md, *How far behind,
+    # and for how long*).
+    follow_distance: float = 6.0  # m
+    follow_min_distance: float = 3.0  # m (2 m pushes the group's members on)
+    follow_time_budget: float = 1.6  # × the straight-line time (the paper's scenes end at 1.67×)
     top_speed: float = 1.0  # m/s, the robot's (also the reach of the virtual obstacles below)
     # A group walking at the robot (within join_angle_deg of the opposite of the goal
     # direction) that will pass within yield_distance of the slot (centres, constant
@@ -96,6 +100,9 @@ class SocialPlannerConfig:
         if self.top_speed <= 0 or self.follow_time_budget < 0:
             raise GroupnavError(f"social: top_speed must be > 0 and follow_time_budget >= 0, got {self.top_speed} "
                                 f"and {self.follow_time_budget}")
+        if not 0 <= self.follow_min_distance <= self.follow_distance:
+            raise GroupnavError(f"social: follow_min_distance must lie in [0, follow_distance = {self.follow_distance}]"
+                                f" (0: follow_distance), got {self.follow_min_distance}")
 
 
 @dataclass(frozen=True)
@@ -217,8 +224,8 @@ class SocialPlanner:
         behind the group now; None when no group qualifies.
 
         ``scene`` (N, 8, 2) with the robot in row 0; ``flags`` I_ij among the pedestrians;
-        ``time_left`` (s) until the deadline: a group too slow to reach the goal by then at its
-        pace is not followed. The nearest qualifying group ahead wins.
+        ``time_left`` (s) until the deadline sets how far back the slot may be (see
+        ``SocialPlannerConfig.follow_time_budget``). The nearest qualifying group ahead wins.
         """
         c = self.config
         here = scene[0, -1]
@@ -239,14 +246,21 @@ class SocialPlanner:
         lateral = np.abs(offset[:, 0] * u[1] - offset[:, 1] * u[0])
         speed = np.linalg.norm(velocity, axis=1)
         cos_angle = (velocity @ u) / np.maximum(speed, 1e-9)
-        in_time = goal_dist <= np.minimum(speed, c.top_speed) * time_left
+        heading = velocity / np.maximum(speed, 1e-9)[:, None]
+        # At the group's pace v from a slot d behind its centre (now (offset · heading) ahead of
+        # the robot) the robot arrives after (goal_dist + d − offset · heading) / v.
+        distance = np.full(len(sizes), c.follow_distance)
+        if np.isfinite(time_left):
+            latest = (offset * heading).sum(1) + np.minimum(speed, c.top_speed) * time_left - goal_dist
+            distance = np.minimum(latest, distance)
+        shortest = c.follow_min_distance or c.follow_distance
         ok = ((sizes >= 2) & (speed >= c.follow_min_speed) & (cos_angle >= np.cos(np.deg2rad(c.join_angle_deg)))
-              & (ahead > 0) & (ahead <= min(c.follow_range, goal_dist)) & (lateral <= c.follow_lateral) & in_time)
+              & (ahead > 0) & (ahead <= min(c.follow_range, goal_dist)) & (lateral <= c.follow_lateral)
+              & (distance >= shortest))
         if not ok.any():
             return None
         best = np.flatnonzero(ok)[np.argmin(ahead[ok])]
-        heading = velocity[best] / speed[best]
-        slot = centre[best] - heading * c.follow_distance
+        slot = centre[best] - heading[best] * distance[best]
         oncoming = (sizes >= 2) & (speed >= c.follow_min_speed) & (cos_angle <= -np.cos(np.deg2rad(c.join_angle_deg)))
         if c.yield_distance > 0 and oncoming.any():
             gap, closing = centre[oncoming] - slot, velocity[oncoming] - velocity[best]
