@@ -77,11 +77,11 @@ def test_follows_a_group_walking_toward_the_goal():
     assert wp.source == "following" and sorted(wp.followed_ids) == [1, 2]
     assert wp.position[1] > 0.4  # drawn towards the group's line (y 1.2-1.9), not the goal's (y 0)
     assert wp.position[0] < 3.5 - 0.5  # and kept behind it
-    assert wp.speed_limit < 0.8  # below the group's pace: the slot is 6 m behind its centre, behind the robot
-    close = SocialPlanner(planner.predictor, SocialPlannerConfig(follow_distance=2.0, follow_min_distance=0.0,
-                                                                  follow_time_budget=0.0))
-    near = close.plan(0.0, robot_history(speed=0.8), group, np.array([15.0, 0.0]))
-    assert near.source == "following" and 0.8 < near.speed_limit < 1.6  # the pace plus the gap to the slot closing
+    assert 0.8 < wp.speed_limit < 1.6  # the group's pace (0.8 m/s) plus the gap to its slot closing
+    far = SocialPlanner(planner.predictor, SocialPlannerConfig(follow_distance=6.0, follow_min_distance=3.0,
+                                                                follow_time_budget=1.6))
+    back = far.plan(0.0, robot_history(speed=0.8), group, np.array([15.0, 0.0]))
+    assert back.source == "following" and back.speed_limit < 0.8  # the slot is 6 m back, behind the robot
     assert wp.same_group[0, 1:].all() and wp.same_group[1:, 0].all()  # the robot joined the group
     assert wp.group_pairs.tolist() == [[1, 2]]  # the pedestrians' pairs, by track id, without the robot
     nobody = planner.plan(0.0, robot_history(speed=0.8), [track(3, (3.5, 1.2), (-0.8, 0.0))], np.array([15.0, 0.0]))

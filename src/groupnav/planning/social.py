@@ -62,18 +62,18 @@ class SocialPlannerConfig:
     follow_range: float = 6.0  # m ahead along the goal direction
     follow_lateral: float = 3.0  # m off the line to the goal
     follow_min_speed: float = 0.6  # m/s; a slower group is passed, not followed (else the robot crawls)
-    # Behind a group the robot walks at the group's pace, and the slot is as far back as
-    # still reaches the goal by the deadline at that pace (top_speed at most): between
-    # follow_min_distance (0: follow_distance) and follow_distance behind the group's centre.
-    # A group too slow even for follow_min_distance is not followed. The deadline is
-    # follow_time_budget times the straight-line time at top_speed from where the robot first
-    # planned; 0: none, the slot at follow_distance. Someone close behind a walker pushes him
-    # on, and a crowd passes that on: from 6 m back the robot disturbs paper-6groups far less
-    # than from 3 m, and the deadline keeps it on time (docs/navigation.md, *How far behind,
-    # and for how long*).
-    follow_distance: float = 6.0  # m
-    follow_min_distance: float = 3.0  # m (2 m pushes the group's members on)
-    follow_time_budget: float = 1.6  # × the straight-line time (the paper's scenes end at 1.67×)
+    # Behind a group the robot walks at the group's pace. With a deadline, follow_time_budget
+    # times the straight-line time at top_speed from where the robot first planned, the slot
+    # is as far back as still reaches the goal by then at that pace (top_speed at most):
+    # between follow_min_distance (0: follow_distance) and follow_distance behind the group's
+    # centre, and a group too slow even for follow_min_distance is not followed. 0, the
+    # default: no deadline, the slot at follow_distance. Someone close behind a walker pushes
+    # him on and a crowd passes that on: 6 m / 3 m / 1.6 halves the default's disturbance on
+    # paper-6groups, but makes contacts and group intrusions there, so it is not the default
+    # (docs/navigation.md, *How far behind, and for how long*).
+    follow_distance: float = 3.0  # m (2 m pushes the group's members on)
+    follow_min_distance: float = 0.0  # m
+    follow_time_budget: float = 0.0  # × the straight-line time
     top_speed: float = 1.0  # m/s, the robot's (also the reach of the virtual obstacles below)
     # A group walking at the robot (within join_angle_deg of the opposite of the goal
     # direction) that will pass within yield_distance of the slot (centres, constant
