@@ -1,5 +1,3 @@
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -105,10 +103,10 @@ def test_only_a_group_ahead_walking_the_robots_way_is_followed():
 
 
 def test_a_group_too_slow_for_the_deadline_is_not_followed():
-    """At 0.8 m/s, from the slot 3 m behind the centre (4 m ahead of the robot), the robot needs
+    """At 0.8 m/s, from the default slot 3 m behind the centre (4 m ahead of the robot), the robot needs
     (11 + 3 − 4) / 0.8 = 12.5 s for the 11 m to the goal: followed with 12.6 s left, not with
     12.4 s, and at any time with no deadline."""
-    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(follow_distance=3.0, follow_min_distance=0))
+    planner = SocialPlanner(ConstantVelocityPredictor())
     goal = np.array([11.0, 0.0])
     group = _scene(track(1, (4.0, 0.5), (0.8, 0.0)), track(2, (4.0, 1.2), (0.8, 0.0)))
     together = np.ones((3, 3), bool)
@@ -154,8 +152,7 @@ def test_bad_following_settings_are_refused_by_name():
 
 
 def test_following_ends_for_a_group_that_will_walk_into_the_slot():
-    slot_3m = SocialPlannerConfig(follow_distance=3.0, follow_min_distance=0.0)
-    planner = SocialPlanner(ConstantVelocityPredictor(), slot_3m)
+    planner = SocialPlanner(ConstantVelocityPredictor())
     goal = np.array([15.0, 0.0])
     followed = [track(1, (4.0, 0.5), (1.0, 0.0)), track(2, (4.0, 1.2), (1.0, 0.0))]  # slot (1, 0.85)
     oncoming = lambda x, y: [track(3, (x, y), (-1.0, 0.0)), track(4, (x, y + 0.7), (-1.0, 0.0))]  # noqa: E731
@@ -164,7 +161,7 @@ def test_following_ends_for_a_group_that_will_walk_into_the_slot():
     assert planner.followed_group(_scene(*followed, *oncoming(10.0, 0.8)), groups, goal) is None  # 1 m apart at 4 s
     assert planner.followed_group(_scene(*followed, *oncoming(10.0, 3.2)), groups, goal) is not None  # 2.7 m aside
     assert planner.followed_group(_scene(*followed, *oncoming(14.0, 0.8)), groups, goal) is not None  # 5 m at 4 s
-    off = SocialPlanner(ConstantVelocityPredictor(), replace(slot_3m, yield_distance=0.0))
+    off = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(yield_distance=0.0))
     assert off.followed_group(_scene(*followed, *oncoming(10.0, 0.8)), groups, goal) is not None
 
 
