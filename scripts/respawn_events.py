@@ -7,10 +7,12 @@ A walker who respawns gets a new ground-truth id, so the first step of its colum
 the episode trace is when it appeared. A contact (gap < 0 starts) or a group intrusion
 (the robot enters a group's space) counts as "recent" when a walker involved (the one
 touched; for an intrusion, the youngest member present) appeared less than ``--recent``
-seconds before, after the episode's start. ``--respawn-clearance`` overrides the
+seconds before, after the episode's start; "speed_before" is the robot's mean speed over the
+``--before`` seconds up to it (the robot walks at about 1 m/s when nothing holds it back, so a
+low one says it had stood or crept there). ``--respawn-clearance`` overrides the
 scenario's (0.1 m was paper-6groups' before 2026-12-13, when groups could appear beside
 the robot: docs/navigation.md). With --json every event is listed too, with where the
-robot was, its speed and whether it followed a group.
+robot was, its speed, its speed before and whether it followed a group.
 """
 
 from __future__ import annotations
@@ -24,13 +26,15 @@ from groupnav.eval.navigation import contact_starts, event_starts, group_spaces,
 from groupnav.sim.scenario import load_scenario
 
 
-def events(trace, recent: float, followed=None) -> list[dict]:
+def events(trace, recent: float, followed=None, before: float = 4.0) -> list[dict]:
     """Every contact start and intrusion entry, with the age (s) of the walkers involved, and
-    where the robot was, its speed and whether it followed a group (``followed``:
-    ``EpisodeResult.followed``) then."""
+    where the robot was, its speed, its mean speed over the ``before`` s up to it and whether
+    it followed a group (``followed``: ``EpisodeResult.followed``) then."""
     present = np.isfinite(trace.ped_xy).all(-1)
     born = np.argmax(present, axis=0) * trace.dt  # s, per walker column
     speed = np.hypot(*np.gradient(trace.robot_xy, trace.dt, axis=0).T)
+    travelled = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(trace.robot_xy, axis=0).T))])
+    window = round(before / trace.dt)
     rows = []
     for t, j in zip(*np.nonzero(contact_starts(robot_gaps(trace)))):
         rows.append({"kind": "contact", "t": float(t * trace.dt), "group": int(trace.ped_group[j]),
@@ -46,6 +50,8 @@ def events(trace, recent: float, followed=None) -> list[dict]:
         k = round(r["t"] / trace.dt)
         r["robot"] = trace.robot_xy[k].round(2).tolist()
         r["robot_speed"] = round(float(speed[k]), 2)
+        start = max(k - window, 0)
+        r["speed_before"] = round(float(travelled[k] - travelled[start]) / max((k - start) * trace.dt, trace.dt), 2)
         if followed is not None:
             r["following"] = bool(len(followed[k]))
     return rows
@@ -56,7 +62,8 @@ def summary(rows: list[dict], episodes: int) -> dict:
     for kind in ("contact", "intrusion"):
         mine = [r for r in rows if r["kind"] == kind]
         out[kind] = {"per_episode": len(mine) / episodes, "recent": sum(r["recent"] for r in mine),
-                     "recent_share": sum(r["recent"] for r in mine) / len(mine) if mine else None}
+                     "recent_share": sum(r["recent"] for r in mine) / len(mine) if mine else None,
+                     "speed_before_under_0.3": sum(r["speed_before"] < 0.3 for r in mine)}
     return out
 
 
@@ -64,13 +71,16 @@ def main() -> None:
     parser = episode_parser(__doc__.splitlines()[0], "print the summary and every event as JSON")
     parser.add_argument("--respawn-clearance", type=float, default=None, metavar="M")
     parser.add_argument("--recent", type=float, default=4.0, metavar="S")
+    parser.add_argument("--before", type=float, default=4.0, metavar="S")
     args = parser.parse_args()
+    if args.before <= 0:
+        parser.error(f"--before must be > 0 s, got {args.before}")
     scenario = load_scenario(args.scenario)
     if args.respawn_clearance is not None:
         scenario = replace(scenario, respawn_clearance=args.respawn_clearance)
     rows = []
     for seed, result in episodes(scenario, args.planner, args.seed, args.episodes, args.set):
-        rows += [{"seed": seed, **r} for r in events(result.trace, args.recent, result.followed)]
+        rows += [{"seed": seed, **r} for r in events(result.trace, args.recent, result.followed, args.before)]
     out = {"scenario": scenario.name, "respawn_clearance": scenario.respawn_clearance, "planner": args.planner,
            "summary": summary(rows, args.episodes), "events": rows}
     print_report(out, args.json)
