@@ -25,6 +25,8 @@ from _episodes import episode_parser, episodes, print_report
 from groupnav.eval.navigation import contact_starts, event_starts, group_spaces, robot_gaps
 from groupnav.sim.scenario import load_scenario
 
+SLOW = 0.3  # m/s: a mean speed before the event under this is standing or creeping
+
 
 def events(trace, recent: float, followed=None, before: float = 4.0) -> list[dict]:
     """Every contact start and intrusion entry, with the age (s) of the walkers involved, and
@@ -63,7 +65,7 @@ def summary(rows: list[dict], episodes: int) -> dict:
         mine = [r for r in rows if r["kind"] == kind]
         out[kind] = {"per_episode": len(mine) / episodes, "recent": sum(r["recent"] for r in mine),
                      "recent_share": sum(r["recent"] for r in mine) / len(mine) if mine else None,
-                     "speed_before_under_0.3": sum(r["speed_before"] < 0.3 for r in mine)}
+                     "slow_before": sum(r["speed_before"] < SLOW for r in mine)}
     return out
 
 
