@@ -300,6 +300,31 @@ def test_stopping_as_a_cap_waits_behind_a_walker_instead_of_turning_ahead_of_him
     assert planner.follow(waited, goal, 0.1).v < 0.8  # slowing to a stop
 
 
+def test_approach_distance_drives_on_behind_a_walker_coming_at_the_robot_instead_of_waiting():
+    # The robot's own planner (TIME_AWARE_LOCAL, which may stop). Someone 3 m ahead, 0.5 m to
+    # the right, walks at 1 m/s toward the robot and to its left: he will pass 0.89 m from it
+    # (after 2.6 s). The planner stops to let him pass; with approach_distance = 1 m the robot
+    # drives on, turned right, behind him. Someone whose way keeps 1.6 m off it (he crosses
+    # 1.6 m ahead) leaves it free to stop there as before.
+    from groupnav.nav.loop import TIME_AWARE_LOCAL
+
+    def plan(person, velocity, distance):
+        planner = LocalPlanner(replace(TIME_AWARE_LOCAL, approach_distance=distance))
+        planner.speed = 0.8
+        return planner.plan(body(person), np.array([6.0, 0.0]), (np.array([person]), np.array([velocity])))
+
+    waits, drives = (plan((3.0, -0.5), (-1.0, 0.5), distance) for distance in (0.0, 1.0))
+    assert waits.speed_cap == 0.0 and abs(waits.path[-1, 1]) < 0.2
+    assert drives.speed_cap == 1.0 and drives.path[-1, 1] < -0.3
+    far = [plan((1.6, -1.0), (0.0, 0.5), distance) for distance in (0.0, 1.0)]
+    assert [p.speed_cap for p in far] == [0.0, 0.0] and np.array_equal(far[0].path, far[1].path)
+
+
+def test_approach_distance_must_not_be_negative():
+    with pytest.raises(GroupnavError, match="approach_distance must be at least 0 m"):
+        LocalPlannerConfig(approach_distance=-1.0)
+
+
 @pytest.mark.parametrize("speeds", [(0.6, 1.0), (1.0, -0.3), ()])
 def test_people_speeds_must_fall_from_fastest_to_slowest(speeds):
     with pytest.raises(GroupnavError, match="people_speeds must be speeds"):

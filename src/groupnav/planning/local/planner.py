@@ -109,12 +109,19 @@ class LocalPlannerConfig:
     # see early enough to step aside; a walker alone is passed by a small turn (and 3–4 s for
     # the discs did not help: docs/results/ablations.md).
     group_space_horizon: float = 2.0
+    # m (ours): no stopping (a cap of 0) while a walker's constant-velocity way passes this close
+    # to the robot within group_space_horizon; it drives on at a moving cap or the fallback's
+    # choice. Where the robot stood in the way of a group walking at it, the group met it
+    # there (docs/results/follow_slot.md). 0: off.
+    approach_distance: float = 0.0
 
     def __post_init__(self) -> None:
         speeds = np.asarray(self.people_speeds, float)
         if not len(speeds) or speeds.min() < 0 or (np.diff(speeds) >= 0).any():
             raise GroupnavError(f"people_speeds must be speeds (m/s) from fastest to slowest, each at least 0, "
                                 f"got {self.people_speeds}")
+        if self.approach_distance < 0:
+            raise GroupnavError(f"approach_distance must be at least 0 m (0: off), got {self.approach_distance}")
         if self.people_fallback not in PEOPLE_FALLBACKS:
             raise GroupnavError(f"people_fallback must be one of {', '.join(PEOPLE_FALLBACKS)}, got {self.people_fallback!r}")
 
@@ -220,6 +227,8 @@ class LocalPlanner:
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
             include = np.arange(scene.timed) < upto
             for cap_index, cap in enumerate(c.people_speeds):  # stopping only where people_speeds lists 0
+                if cap == 0 and not scene.may_stop:
+                    continue
                 for scale in c.scales:
                     plan = self._choose(scene.contacts(scale), scene.blocked(cap_index, scale, include), scene.score,
                                         scene.crop, scale, scene.candidates)
@@ -264,11 +273,20 @@ class LocalPlanner:
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
         return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
                            candidates, score, furthest, caps, covered[:, useful], steps[useful], walkers,
-                           along[useful])
+                           along[useful], self._may_stop(pos[walking], vel[walking]))
+
+    def _may_stop(self, pos: np.ndarray, vel: np.ndarray) -> bool:
+        """False while some walker's constant-velocity way passes within approach_distance of
+        the robot (the origin) over the next group_space_horizon."""
+        c = self.config
+        if c.approach_distance <= 0:
+            return True
+        closest = np.clip(-(pos * vel).sum(1) / np.maximum((vel * vel).sum(1), 1e-9), 0.0, c.group_space_horizon)
+        return not (np.hypot(*(pos + vel * closest[:, None]).T) < c.approach_distance).any()
 
     def _latest_conflict(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
-        included), scale and path, free of the scan, whose first crossing comes latest (ties:
+        included unless approach_distance forbids it), scale and path, free of the scan, whose first crossing comes latest (ties:
         the higher score, then the faster cap and the larger scale). Later means more time for
         the walker to make room and for the next cycle to find a way; creeping along the scan's
         path instead keeps the robot where a walker from the side is heading. None when the
@@ -278,6 +296,8 @@ class LocalPlanner:
         levels = int(scene.steps[:scene.discs].max(initial=0)) + 1  # group space, further ahead, is not asked
         best, best_key = None, None
         for cap_index, cap in enumerate(scene.caps):
+            if cap == 0 and not scene.may_stop:
+                continue
             for scale in c.scales:
                 contacts = scene.contacts(scale)
                 counts = contacts[0]
@@ -302,7 +322,7 @@ class LocalPlanner:
 
     def _clearest(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
-        included), scale and first segment free of the scan (some path of its group is) that
+        included unless approach_distance forbids it), scale and first segment free of the scan (some path of its group is) that
         keeps the robot furthest from every walker's predicted centre up to people_horizon,
         the robot going on straight after the segment's end. A distance of clearance +
         people_radius (what blocking keeps) is enough: among choices that keep it, or tie,
@@ -316,6 +336,8 @@ class LocalPlanner:
         cos, sin = np.cos(rot)[:, None, None], np.sin(rot)[:, None, None]
         best, best_key = None, None
         for cap in scene.caps:
+            if cap == 0 and not scene.may_stop:
+                continue
             arc = self._covered(times, cap)
             for scale in c.scales:
                 free = scene.contacts(scale)[0] < c.points_to_block  # (R, 343)
@@ -522,6 +544,7 @@ class _TimedScene:
     steps: np.ndarray
     walkers: np.ndarray  # (K, S, 2) the walkers' predicted centres every people_step
     along: np.ndarray  # (timed,) the point is a disc of a walker going the robot's way (people_min_score_along_deg)
+    may_stop: bool  # a cap of 0 may be chosen (LocalPlannerConfig.approach_distance)
     _by_scale: dict = field(default_factory=dict)
     _keys: dict = field(default_factory=dict)
     _unhindered: dict = field(default_factory=dict)
