@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import replace
-from typing import Iterator
+from typing import Callable, Iterator
 
 from groupnav.nav.cli import _nav_config
-from groupnav.nav.loop import EpisodeResult, run_episode
+from groupnav.nav.loop import EpisodeResult, StepRecord, run_episode
 from groupnav.report import print_json
 from groupnav.sim.scenario import Scenario
 
@@ -26,14 +26,14 @@ def episode_parser(description: str, json_help: str) -> argparse.ArgumentParser:
     return parser
 
 
-def episodes(scenario: Scenario, planner: str, seed: int, count: int, overrides: list[str] = ()
-             ) -> Iterator[tuple[int, EpisodeResult]]:
+def episodes(scenario: Scenario, planner: str, seed: int, count: int, overrides: list[str] = (),
+             on_step: Callable[[StepRecord], None] | None = None) -> Iterator[tuple[int, EpisodeResult]]:
     """(seed, result) of seeds seed … seed + count − 1, without the counterfactual run;
-    ``overrides`` as ``nav run --set``."""
+    ``overrides`` as ``nav run --set``; ``on_step`` as ``run_episode``'s."""
     config = replace(_nav_config(argparse.Namespace(planner=planner, checkpoint=None, set=list(overrides))),
                      counterfactual=False)
     for s in range(seed, seed + count):
-        yield s, run_episode(scenario, s, config)
+        yield s, run_episode(scenario, s, config, on_step)
 
 
 def print_report(out: dict, as_json: bool) -> None:

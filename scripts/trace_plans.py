@@ -14,15 +14,12 @@ degrees): a robot that turns toward one way, then the other, while someone walks
 
 from __future__ import annotations
 
-import argparse
 import math
-from dataclasses import replace
 
 import numpy as np
-from _episodes import episode_parser, print_report
+from _episodes import episode_parser, episodes, print_report
 
-from groupnav.nav.cli import _nav_config
-from groupnav.nav.loop import StepRecord, run_episode
+from groupnav.nav.loop import StepRecord
 from groupnav.sim.scenario import load_scenario
 
 STAND = 0.05  # m/s
@@ -41,9 +38,9 @@ def step_row(r: StepRecord) -> dict:
         row["way"] = round(math.degrees(way), 1)
         row["off"] = round(math.degrees(math.remainder(way - yaw, math.tau)), 1)
     if r.tracks:
-        gaps = [float(np.hypot(*(t.position - r.true_pose[:2]))) for t in r.tracks]
+        gaps = np.hypot(*(np.array([t.position for t in r.tracks]) - r.true_pose[:2]).T)
         k = int(np.argmin(gaps))
-        row["nearest"] = {"distance": round(gaps[k], 2), "position": r.tracks[k].position.round(2).tolist(),
+        row["nearest"] = {"distance": round(float(gaps[k]), 2), "position": r.tracks[k].position.round(2).tolist(),
                           "velocity": r.tracks[k].velocity.round(2).tolist()}
     return row
 
@@ -66,11 +63,9 @@ def main() -> None:
     if not args.start < args.end:
         parser.error(f"--start must be before --end, got {args.start} and {args.end}")
     scenario = load_scenario(args.scenario)
-    config = replace(_nav_config(argparse.Namespace(planner=args.planner, checkpoint=None, set=list(args.set))),
-                     counterfactual=False)
     rows: list[dict] = []
-    result = run_episode(scenario, args.seed, config,
-                         lambda r: rows.append(step_row(r)) if args.start <= r.t <= args.end else None)
+    [(_, result)] = episodes(scenario, args.planner, args.seed, 1, args.set,
+                             lambda r: rows.append(step_row(r)) if args.start <= r.t <= args.end else None)
     out = {"scenario": scenario.name, "planner": args.planner, "seed": args.seed,
            "summary": {**summary(rows, result.trace.dt), "success": bool(result.metrics["success"]),
                        "collisions": int(result.metrics["collisions"]),

@@ -226,9 +226,8 @@ class LocalPlanner:
         first = None
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
             include = np.arange(scene.timed) < upto
-            for cap_index, cap in enumerate(c.people_speeds):  # stopping only where people_speeds lists 0
-                if cap == 0 and not scene.may_stop:
-                    continue
+            # stopping only where people_speeds lists 0 (and approach_distance allows it)
+            for cap_index, cap in enumerate(scene.caps[:len(c.people_speeds)]):
                 for scale in c.scales:
                     plan = self._choose(scene.contacts(scale), scene.blocked(cap_index, scale, include), scene.score,
                                         scene.crop, scale, scene.candidates)
@@ -246,7 +245,8 @@ class LocalPlanner:
     def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates, score, goal_dir) -> "_TimedScene":
         """The scan without walkers, the walkers' predicted discs and the predicted group space
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
-        at each of people_speeds and 0 (stopping)."""
+        at each of people_speeds and 0 (stopping), the 0 left out where approach_distance
+        forbids stopping."""
         c = self.config
         # stopping covers least: it widens no window's reach (people_speeds falls, so a 0 there is last)
         caps = c.people_speeds if c.people_speeds[-1] == 0 else (*c.people_speeds, 0.0)
@@ -271,9 +271,11 @@ class LocalPlanner:
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
+        if not self._may_stop(pos[walking], vel[walking]):
+            caps, covered = caps[:-1], covered[:-1]  # stopping is the last cap: the others keep their index
         return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
                            candidates, score, furthest, caps, covered[:, useful], steps[useful], walkers,
-                           along[useful], self._may_stop(pos[walking], vel[walking]))
+                           along[useful])
 
     def _may_stop(self, pos: np.ndarray, vel: np.ndarray) -> bool:
         """False while some walker's constant-velocity way passes within approach_distance of
@@ -286,18 +288,16 @@ class LocalPlanner:
 
     def _latest_conflict(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
-        included unless approach_distance forbids it), scale and path, free of the scan, whose first crossing comes latest (ties:
-        the higher score, then the faster cap and the larger scale). Later means more time for
-        the walker to make room and for the next cycle to find a way; creeping along the scan's
-        path instead keeps the robot where a walker from the side is heading. None when the
-        scan blocks every path."""
+        included unless approach_distance forbids it), scale and path, free of the scan, whose
+        first crossing comes latest (ties: the higher score, then the faster cap and the larger
+        scale). Later means more time for the walker to make room and for the next cycle to
+        find a way; creeping along the scan's path instead keeps the robot where a walker from
+        the side is heading. None when the scan blocks every path."""
         c, lib = self.config, self.library
         score = scene.score.ravel()
         levels = int(scene.steps[:scene.discs].max(initial=0)) + 1  # group space, further ahead, is not asked
         best, best_key = None, None
         for cap_index, cap in enumerate(scene.caps):
-            if cap == 0 and not scene.may_stop:
-                continue
             for scale in c.scales:
                 contacts = scene.contacts(scale)
                 counts = contacts[0]
@@ -322,12 +322,12 @@ class LocalPlanner:
 
     def _clearest(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
-        included unless approach_distance forbids it), scale and first segment free of the scan (some path of its group is) that
-        keeps the robot furthest from every walker's predicted centre up to people_horizon,
-        the robot going on straight after the segment's end. A distance of clearance +
-        people_radius (what blocking keeps) is enough: among choices that keep it, or tie,
-        the better score wins, then the faster cap and the larger scale. None when the scan
-        blocks every path."""
+        included unless approach_distance forbids it), scale and first segment free of the scan
+        (some path of its group is) that keeps the robot furthest from every walker's predicted
+        centre up to people_horizon, the robot going on straight after the segment's end. A
+        distance of clearance + people_radius (what blocking keeps) is enough: among choices
+        that keep it, or tie, the better score wins, then the faster cap and the larger scale.
+        None when the scan blocks every path."""
         c, lib = self.config, self.library
         walkers = scene.walkers[:, 1:]  # (K, S, 2); the present is the same for every choice
         times = np.arange(1, walkers.shape[1] + 1) * c.people_step
@@ -336,8 +336,6 @@ class LocalPlanner:
         cos, sin = np.cos(rot)[:, None, None], np.sin(rot)[:, None, None]
         best, best_key = None, None
         for cap in scene.caps:
-            if cap == 0 and not scene.may_stop:
-                continue
             arc = self._covered(times, cap)
             for scale in c.scales:
                 free = scene.contacts(scale)[0] < c.points_to_block  # (R, 343)
@@ -527,9 +525,9 @@ class _TimedScene:
     """One cycle's obstacles for time-aware blocking: the scan without walkers, then the
     ``timed`` points (the walkers' discs, the first ``discs`` of them, then group space);
     ``covered`` (caps, points), the arc covered at each of ``caps`` (people_speeds, then 0 if not there:
-    stopping) by each point's time, and ``steps`` (points,) its time in people_step. The
-    grid lookups of a scale are made when first asked for (most cycles find a free path at
-    the first scale)."""
+    stopping; no 0 where approach_distance forbids stopping) by each point's time, and
+    ``steps`` (points,) its time in people_step. The grid lookups of a scale are made when
+    first asked for (most cycles find a free path at the first scale)."""
 
     planner: LocalPlanner
     obstacles: np.ndarray
@@ -544,7 +542,6 @@ class _TimedScene:
     steps: np.ndarray
     walkers: np.ndarray  # (K, S, 2) the walkers' predicted centres every people_step
     along: np.ndarray  # (timed,) the point is a disc of a walker going the robot's way (people_min_score_along_deg)
-    may_stop: bool  # a cap of 0 may be chosen (LocalPlannerConfig.approach_distance)
     _by_scale: dict = field(default_factory=dict)
     _keys: dict = field(default_factory=dict)
     _unhindered: dict = field(default_factory=dict)
