@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import replace
 from typing import Callable, Iterator
 
@@ -24,6 +25,21 @@ def episode_parser(description: str, json_help: str) -> argparse.ArgumentParser:
     parser.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|local.KEY=VALUE")
     parser.add_argument("--json", action="store_true", help=json_help)
     return parser
+
+
+def add_window(parser: argparse.ArgumentParser) -> None:
+    """--start and --end (s) of a window of one episode (--seed): for the tracing scripts."""
+    parser.add_argument("--start", type=float, default=0.0, metavar="S")
+    parser.add_argument("--end", type=float, default=math.inf, metavar="S")
+    parser.set_defaults(episodes=1)
+
+
+def check_window(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Exit 2 unless ``add_window``'s options trace one episode over a non-empty window."""
+    if args.episodes != 1:
+        parser.error(f"--episodes: this script traces one episode (--seed), got {args.episodes}")
+    if not args.start < args.end:
+        parser.error(f"--start must be before --end, got {args.start} and {args.end}")
 
 
 def episodes(scenario: Scenario, planner: str, seed: int, count: int, overrides: list[str] = (),

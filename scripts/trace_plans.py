@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from _episodes import episode_parser, episodes, print_report
+from _episodes import add_window, check_window, episode_parser, episodes, print_report
 
 from groupnav.nav.loop import StepRecord
 from groupnav.sim.scenario import load_scenario
@@ -54,14 +54,9 @@ def summary(rows: list[dict], dt: float) -> dict:
 
 def main() -> None:
     parser = episode_parser(__doc__.splitlines()[0], "print the summary and every step as JSON")
-    parser.add_argument("--start", type=float, default=0.0, metavar="S")
-    parser.add_argument("--end", type=float, default=math.inf, metavar="S")
-    parser.set_defaults(episodes=1)
+    add_window(parser)
     args = parser.parse_args()
-    if args.episodes != 1:
-        parser.error(f"--episodes: this script traces one episode (--seed), got {args.episodes}")
-    if not args.start < args.end:
-        parser.error(f"--start must be before --end, got {args.start} and {args.end}")
+    check_window(parser, args)
     scenario = load_scenario(args.scenario)
     rows: list[dict] = []
     [(_, result)] = episodes(scenario, args.planner, args.seed, 1, args.set,
