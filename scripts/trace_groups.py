@@ -1,13 +1,16 @@
-"""The social planner's groups against the true ones, at each of its plans over a window of one episode.
+"""The social planner's groups against the true ones, at each of its plans over a window of episodes.
 
-Usage: python scripts/trace_groups.py --planner P --seed N --start S --end S [--scenario S]
-[--set K=V] [--radius M] [--json]
+Usage: python scripts/trace_groups.py --planner P --seed N [--episodes K] [--start S --end S]
+[--scenario S] [--set K=V] [--radius M] [--json]
 
 At each social plan from --start to --end (s), for the tracks within --radius of the robot:
 the pairs the planner put in one group (``Waypoint.group_pairs``, track ids) and each
 track's true group (that of the nearest walker in the simulator, if within MATCH m; −1
 alone, null unmatched). ``missed`` are pairs of one true group the planner did not pair,
-``false`` pairs it made across true groups; the summary counts both over the window.
+``false`` pairs it made across true groups; the summary counts both, the true pairs
+(``together``) and the planned pairs between matched tracks over the window of each of
+the --episodes (seeds N, N + 1, …), and the pair recall and precision they give. With
+--json every plan is listed too, for one episode only.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ def plan_row(r: StepRecord, radius: float) -> dict:
 def add_truth(row: dict, walkers: np.ndarray, groups: np.ndarray) -> None:
     """Each track's true group from the walkers' positions (W, 2; NaN absent) at the row's step."""
     if not row["tracks"]:
-        row.update(missed=[], false=[])
+        row.update(missed=[], false=[], together=0, planned=0)
         return
     pos = np.array([t["position"] for t in row["tracks"]])
     gap = np.hypot(*(pos[:, None] - walkers[None]).transpose(2, 0, 1))
@@ -50,6 +53,7 @@ def add_truth(row: dict, walkers: np.ndarray, groups: np.ndarray) -> None:
     planned = np.array([(min(a, b), max(a, b)) in paired for a, b in zip(ids[i], ids[j])], bool)
     row["missed"] = np.stack([ids[i], ids[j]], 1)[together & ~planned].tolist()
     row["false"] = np.stack([ids[i], ids[j]], 1)[known & ~together & planned].tolist()
+    row["together"], row["planned"] = int(together.sum()), int((known & planned).sum())
 
 
 def main() -> None:
@@ -58,29 +62,38 @@ def main() -> None:
     parser.add_argument("--radius", type=float, default=6.0, metavar="M", help="tracks this near the robot (m)")
     parser.set_defaults(planner="group-navigan")
     args = parser.parse_args()
+    episodes_asked, args.episodes = args.episodes, 1
     check_window(parser, args)
+    if episodes_asked < 1 or (args.json and episodes_asked > 1):
+        parser.error(f"--episodes must be >= 1, and 1 with --json (every plan is listed), got {episodes_asked}")
     if args.radius <= 0:
         parser.error(f"--radius must be positive (m), got {args.radius}")
     scenario = load_scenario(args.scenario)
     rows: list[dict] = []
     seen = []  # the social plan last recorded: one row per plan, not per step
+    intrusions = 0
 
     def on_step(r: StepRecord) -> None:
         if args.start <= r.t <= args.end and r.social_plan is not None and (not seen or seen[-1] is not r.social_plan):
             seen[:] = [r.social_plan]
             rows.append(plan_row(r, args.radius))
 
-    [(_, result)] = episodes(scenario, args.planner, args.seed, 1, args.set, on_step)
+    scored = 0  # rows of the episodes before this one, already scored
+    for _, result in episodes(scenario, args.planner, args.seed, episodes_asked, args.set, on_step):
+        trace = result.trace
+        for row in rows[scored:]:
+            add_truth(row, trace.ped_xy[min(int(round(row["t"] / trace.dt)), len(trace.ped_xy) - 1)], trace.ped_group)
+        scored = len(rows)
+        intrusions += int(result.metrics["group_intrusions"])
     if not rows:
         parser.error("no social plan in the window: --planner needs a social planner (group-navigan, ...) "
                      "and the window must fall within the episode")
-    trace = result.trace
-    for row in rows:
-        add_truth(row, trace.ped_xy[min(int(round(row["t"] / trace.dt)), len(trace.ped_xy) - 1)], trace.ped_group)
-    out = {"scenario": scenario.name, "planner": args.planner, "seed": args.seed,
-           "summary": {"plans": len(rows), "missed_pairs": sum(len(r["missed"]) for r in rows),
-                       "false_pairs": sum(len(r["false"]) for r in rows),
-                       "group_intrusions": int(result.metrics["group_intrusions"])},
+    missed, false = sum(len(r["missed"]) for r in rows), sum(len(r["false"]) for r in rows)
+    together, planned = sum(r["together"] for r in rows), sum(r["planned"] for r in rows)
+    out = {"scenario": scenario.name, "planner": args.planner, "seed": args.seed, "episodes": episodes_asked,
+           "summary": {"plans": len(rows), "missed_pairs": missed, "false_pairs": false, "true_pairs": together,
+                       "planned_pairs": planned, "pair_recall": 1 - missed / together if together else None,
+                       "pair_precision": 1 - false / planned if planned else None, "group_intrusions": intrusions},
            "plans": rows}
     print_report(out, args.json)
 

@@ -210,6 +210,10 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
     assert main([*base, "--planner", "least-force", "--set", "spacetime.cell=0"]) == 2
     assert "spacetime: horizon, layer, cell" in capsys.readouterr().err
+    assert main([*base, "--planner", "direct-timed", "--set", "detector.body_radius=0.19"]) == 0
+    assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
+    assert main([*base, "--planner", "direct-timed", "--set", "detector.body_radius=-0.2"]) == 2
+    assert "body_radius and occlusion_margin must be >= 0" in capsys.readouterr().err
 
 
 def test_planners_drive_their_own_local_planner_unless_told():

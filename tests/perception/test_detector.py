@@ -34,6 +34,26 @@ def test_centres_are_unbiased_for_round_bodies():
     assert all(0.3 < d.width < 0.45 for d in dets)
 
 
+@pytest.mark.parametrize("offset", [0.25, 0.32, 0.45])
+def test_a_body_half_hidden_behind_another_is_centred_from_its_visible_edge(offset):
+    """Seen past a nearer person, only part of a body's arc returns: its points' mean lies up
+    to a radius off the centre. From the unhidden edge the centre is found again."""
+    people = [[5.0, 4.0], [7.0, 4.0 + offset]]
+    scan = _scan(people, pose=(2.0, 4.0, 0.0), noise=0.02)
+    front, back = sorted(detect(scan, PriorMap(BOX), DetectorConfig(body_radius=0.19)), key=lambda d: d.position[0])
+    assert not front.occluded and back.occluded
+    assert np.linalg.norm(back.position - people[1]) < 0.05
+    mean_only = sorted(detect(scan, PriorMap(BOX)), key=lambda d: d.position[0])[1]
+    assert mean_only.occluded
+    assert np.linalg.norm(back.position - people[1]) < 0.5 * np.linalg.norm(mean_only.position - people[1])
+    np.testing.assert_allclose(front.position, people[0], atol=0.04)
+
+
+def test_a_body_in_full_view_is_not_flagged():
+    dets = detect(_scan([[5.0, 4.0], [7.0, 4.6]], pose=(2.0, 4.0, 0.0), noise=0.02), PriorMap(BOX))
+    assert len(dets) == 2 and not any(d.occluded for d in dets)
+
+
 def test_size_filter_drops_small_and_large_clusters():
     walls = np.concatenate([BOX, [[[6.0, 2.0], [6.0, 6.0]]]])  # a 4 m board not in the prior map
     scan_board = Scan(0.0, Lidar(LidarConfig()).angles,

@@ -44,17 +44,31 @@ def test_track_eval_cli_json(capsys):
 
 
 def test_track_eval_tracker_overrides(capsys):
-    """--set reaches TrackerConfig: on seed 9 of paper-6groups the companions' offset check
-    breaks the chain of ID switches it was written for."""
+    """--set reaches TrackerConfig: confirming a track only at its eighth hit loses people."""
     args = ["sim", "track-eval", "--scenario", "paper-6groups", "--seed", "9", "--json"]
     assert main(args) == 0
-    unchecked = json.loads(capsys.readouterr().out)["id_switches"]
-    assert main(args + ["--set", "companion_window=1.5"]) == 0
-    assert json.loads(capsys.readouterr().out)["id_switches"] < unchecked
+    default = json.loads(capsys.readouterr().out)["recall"]
+    assert main(args + ["--set", "birth_hits=8"]) == 0
+    assert json.loads(capsys.readouterr().out)["recall"] < default - 0.03
     assert main(args + ["--set", "companion_window"]) == 2
-    assert "KEY=VALUE with KEY one of" in capsys.readouterr().err
+    assert "detector.KEY=VALUE (DetectorConfig) with KEY one of" in capsys.readouterr().err
     assert main(args + ["--set", "birth_hits=two"]) == 2
     assert "expected an int" in capsys.readouterr().err
+
+
+def test_track_eval_detector_overrides_and_detection_errors(capsys):
+    """detector.KEY reaches DetectorConfig: partly hidden bodies centred at their points' mean
+    lie several times farther from the true centres than those centred from their visible edge."""
+    args = ["sim", "track-eval", "--scenario", "paper-6groups", "--duration", "6", "--json", "--details"]
+    assert main(args + ["--set", "detector.body_radius=0.19"]) == 0
+    edge = json.loads(capsys.readouterr().out)
+    assert main(args) == 0
+    mean = json.loads(capsys.readouterr().out)
+    assert edge["occluded_detections"] == mean["occluded_detections"] > 50
+    assert edge["occluded_detection_error_p50"] < 0.5 * mean["occluded_detection_error_p50"]
+    assert edge["detection_error_p90"] < mean["detection_error_p90"]
+    assert main(args + ["--set", "detector.warp=1"]) == 2
+    assert "detector.body_radius" in capsys.readouterr().err
 
 
 def test_paper_6groups_tracking_meets_the_target():

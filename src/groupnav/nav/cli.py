@@ -12,6 +12,7 @@ from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
 from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, planner_local_config, run_episode
 from groupnav.overrides import parse_overrides, settable_fields
+from groupnav.perception.detector import DetectorConfig
 from groupnav.planning.local import LocalPlannerConfig
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.planning.spacetime import SpaceTimeConfig
@@ -28,13 +29,15 @@ def _fmt(m: dict) -> str:
 
 def _nav_config(args: argparse.Namespace) -> NavConfig:
     """NavConfig from --checkpoint and --set social.KEY=VALUE / spacetime.KEY=VALUE /
-    local.KEY=VALUE (SocialPlannerConfig, SpaceTimeConfig and LocalPlannerConfig fields)."""
+    local.KEY=VALUE / detector.KEY=VALUE (SocialPlannerConfig, SpaceTimeConfig,
+    LocalPlannerConfig and DetectorConfig fields)."""
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
     known = {**settable_fields(SocialPlannerConfig, "social."), **settable_fields(SpaceTimeConfig, "spacetime."),
-             **settable_fields(LocalPlannerConfig, "local.")}
-    values: dict[str, dict] = {"social": {}, "spacetime": {}, "local": {}}
-    for key, value in parse_overrides(args.set, known, "social.KEY=VALUE, spacetime.KEY=VALUE or local.KEY=VALUE").items():
+             **settable_fields(LocalPlannerConfig, "local."), **settable_fields(DetectorConfig, "detector.")}
+    values: dict[str, dict] = {"social": {}, "spacetime": {}, "local": {}, "detector": {}}
+    form = "social.KEY=VALUE, spacetime.KEY=VALUE, local.KEY=VALUE or detector.KEY=VALUE"
+    for key, value in parse_overrides(args.set, known, form).items():
         prefix, _, name = key.partition(".")
         values[prefix][name] = value
     if values["local"] and PLANNERS[args.planner].controller is not None:
@@ -42,7 +45,7 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
     local = replace(planner_local_config(args.planner), **values["local"]) if values["local"] else None
     return NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint,
                      social=SocialPlannerConfig(**values["social"]), spacetime=SpaceTimeConfig(**values["spacetime"]),
-                     local=local)
+                     local=local, detector=DetectorConfig(**values["detector"]))
 
 
 def _check_counts(args: argparse.Namespace) -> None:
@@ -133,9 +136,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "(needs groupnav[foxglove])")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.add_argument("--checkpoint", help="predictor checkpoint instead of the shipped weights")
-    run.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE",
-                     help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig) or "
-                     "local planner (LocalPlannerConfig) setting, repeatable")
+    run.add_argument("--set", action="append", default=[],
+                     metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE|detector.KEY=VALUE",
+                     help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig), "
+                     "local planner (LocalPlannerConfig) or person detector (DetectorConfig) setting, repeatable")
     run.add_argument("--disturbance-window", type=float, default=NavConfig.disturbance_window, metavar="S",
                      help="seconds between the robot-free branches of the disturbance_window metric (0: none)")
     run.set_defaults(func=_cmd_run)

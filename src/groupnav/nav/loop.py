@@ -19,6 +19,7 @@ import torch
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, episode_metrics
+from groupnav.perception.detector import DetectorConfig
 from groupnav.perception.pipeline import Perception
 from groupnav.perception.types import Scan, Track
 from groupnav.planning.classical import CONTROLLERS
@@ -108,6 +109,7 @@ class NavConfig:
     social: SocialPlannerConfig = SocialPlannerConfig()
     spacetime: SpaceTimeConfig = SpaceTimeConfig()  # the least-force planner's
     local: LocalPlannerConfig | None = None  # None: the planner's own (planner_local_config)
+    detector: DetectorConfig = DetectorConfig()  # the perception's person detector
     counterfactual: bool = True  # also simulate the episode without the robot (disturbance)
     # s between the robot-free branches of disturbance_window (0: none; needs counterfactual)
     disturbance_window: float = 2.0
@@ -318,7 +320,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step) -> E
     world = World(scenario, seed=seed)
     goal = world.robot_goal.copy()
     spec = PLANNERS[config.planner]
-    perception = Perception(world.prior_map())
+    perception = Perception(world.prior_map(), config.detector)
     local = LocalPlanner(config.local or planner_local_config(config.planner))
     controller = None
     if spec.controller is not None:

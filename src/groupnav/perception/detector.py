@@ -16,6 +16,16 @@ lies short of the body's centre; for a circle of radius r seen from afar it
 lies ``π r / 4`` short. The centre is therefore pushed away from the sensor by
 ``π/8 × width``, with the width measured across the line of sight (≈ 2 r), which
 removes that bias for round bodies.
+
+A body partly hidden behind a nearer one (a group-mate, typically) shows only
+part of its arc: its points' mean lies off the centre across the line of sight
+too, by up to a body radius, and a narrow width under-corrects the range. Such a
+cluster is recognised by the beam next to one of its ends returning nearer
+(or by the field of view ending there). With ``body_radius`` > 0, the edge on
+the unhidden side is taken as the silhouette: the centre lies ``body_radius``
+inside it across the line of sight and, along it, where a circle of that radius
+through the visible points puts it. Clusters hidden on both sides keep the
+mean; every cut cluster is flagged ``occluded``.
 """
 
 from __future__ import annotations
@@ -27,6 +37,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from groupnav.errors import GroupnavError
 from groupnav.perception.types import Detection, PriorMap, Scan
 
 
@@ -51,6 +62,18 @@ class DetectorConfig:
     max_width: float = 0.9
     centre_correction: bool = True
     merge_radius: float | None = None  # m: join clusters this close into one person (legs); None: off
+    # m: a partly hidden body's centre from its unhidden edge (0: the mean, as for whole ones).
+    # 0.19, a torso's half-width at lidar height (the simulator's bodies are 0.175-0.21 m),
+    # halves paper-6groups' ID switches and lifts the classifier's pair precision, but
+    # group-navigan then grazes walkers passing at its side, so it is off by default
+    # (docs/sim.md, "Partly hidden bodies").
+    body_radius: float = 0.0
+    occlusion_margin: float = 0.1  # m: a neighbouring beam this much nearer hides the cluster's end
+
+    def __post_init__(self) -> None:
+        if self.body_radius < 0 or self.occlusion_margin < 0:
+            raise GroupnavError(f"detector: body_radius and occlusion_margin must be >= 0 m, got {self.body_radius} "
+                                f"and {self.occlusion_margin}")
 
 
 _TRIG: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -66,15 +89,21 @@ def _beam_trig(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def foreground_points(scan: Scan, prior_map: PriorMap, config: DetectorConfig) -> np.ndarray:
     """Map-frame returns within ``max_range`` that the prior map does not explain ``(K, 2)``."""
-    near = scan.ranges <= config.max_range
-    r = scan.ranges[near]
+    return _foreground(scan, prior_map, config)[0]
+
+
+def _foreground(scan: Scan, prior_map: PriorMap, config: DetectorConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``foreground_points`` and the beam index of each."""
+    beams = np.flatnonzero(scan.ranges <= config.max_range)
+    r = scan.ranges[beams]
     cos, sin = _beam_trig(scan.angles)
     c, s = math.cos(scan.pose[2]), math.sin(scan.pose[2])
-    ca, sa = cos[near], sin[near]
+    ca, sa = cos[beams], sin[beams]
     pts = np.stack([scan.pose[0] + r * (ca * c - sa * s), scan.pose[1] + r * (sa * c + ca * s)], axis=1)
     if len(pts) == 0:
-        return pts
-    return pts[~prior_map.near(pts, config.map_tolerance)]
+        return pts, beams
+    moving = ~prior_map.near(pts, config.map_tolerance)
+    return pts[moving], beams[moving]
 
 
 def cluster(points: np.ndarray, eps: float, closed: bool = True) -> np.ndarray:
@@ -94,10 +123,11 @@ def cluster(points: np.ndarray, eps: float, closed: bool = True) -> np.ndarray:
 def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None) -> list[Detection]:
     """Person detections in the map frame for one scan."""
     config = config or DetectorConfig()
-    pts = foreground_points(scan, prior_map, config)
+    pts, beams = _foreground(scan, prior_map, config)
     if len(pts) == 0:
         return []
-    labels = cluster(pts, config.eps, closed=len(scan.angles) * (scan.angles[1] - scan.angles[0]) > 2 * math.pi - 1e-6)
+    closed = len(scan.angles) * (scan.angles[1] - scan.angles[0]) > 2 * math.pi - 1e-6
+    labels = cluster(pts, config.eps, closed=closed)
     k = labels.max() + 1
     count = np.bincount(labels, minlength=k)  # a run merged across the wrap leaves an empty label
     centre = np.stack([np.bincount(labels, pts[:, 0], k), np.bincount(labels, pts[:, 1], k)], axis=1)
@@ -110,31 +140,73 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
     u = away[labels]
     along = rel[:, 0] * u[:, 0] + rel[:, 1] * u[:, 1]
     across = rel[:, 1] * u[:, 0] - rel[:, 0] * u[:, 1]
-    width, depth = _extent(across, labels, k), _extent(along, labels, k)
+    (left, right), (near, far) = _bounds(across, labels, k), _bounds(along, labels, k)
+    width, depth = right - left, far - near
     keep = ((count >= config.min_points) & (width >= config.min_width) & (width <= config.max_width)
             & (depth <= config.max_width))
-    centre, width, count, away = centre[keep], width[keep], count[keep], away[keep]
+    hidden = _hidden_ends(scan, beams, labels, k, config.occlusion_margin, closed)  # (k, 2): low, high beam end
+    occluded = hidden.any(axis=1)
     if config.centre_correction:
+        one_side = hidden[:, 0] != hidden[:, 1]
+        from_edge = (_centre_from_edge(centre, away, across, along, labels, left, right, hidden[:, 0],
+                                       config.body_radius) if config.body_radius > 0 and one_side.any() else None)
         centre = centre + (math.pi / 8.0) * width[:, None] * away
+        if from_edge is not None:
+            centre[one_side] = from_edge[one_side]
+    centre, width, count, occluded = centre[keep], width[keep], count[keep], occluded[keep]
     if config.merge_radius is not None and len(centre) > 1:
-        centre, width, count = _merge(centre, width, count, config.merge_radius)
-    return [Detection(c, float(w), int(n)) for c, w, n in zip(centre, width, count)]
+        centre, width, count, occluded = _merge(centre, width, count, occluded, config.merge_radius)
+    return [Detection(c, float(w), int(n), bool(o)) for c, w, n, o in zip(centre, width, count, occluded)]
 
 
-def _merge(centre: np.ndarray, width: np.ndarray, count: np.ndarray, radius: float):
-    """Joins clusters within ``radius`` of each other (e.g. two legs): mean centre, overall width."""
+def _hidden_ends(scan: Scan, beams: np.ndarray, labels: np.ndarray, k: int, margin: float,
+                 closed: bool) -> np.ndarray:
+    """(k, 2) bool: whether the beam just below (column 0) / above (1) each cluster returns more
+    than ``margin`` nearer than the cluster's end point, or the field of view ends there."""
+    n = len(scan.ranges)
+    owner = np.full(n, -1)
+    owner[beams] = labels
+    beside = beams + np.array([[-1], [1]])  # (2, P): the beams below and above each point
+    beyond = (beside < 0) | (beside >= n)
+    beside %= n
+    cut = (owner[beside] != labels) & ((scan.ranges[beside] < scan.ranges[beams] - margin) | (beyond & ~closed))
+    side, point = np.nonzero(cut)
+    out = np.zeros((k, 2), bool)
+    out[labels[point], side] = True
+    return out
+
+
+def _centre_from_edge(mean: np.ndarray, away: np.ndarray, across: np.ndarray, along: np.ndarray, labels: np.ndarray,
+                      left: np.ndarray, right: np.ndarray, hidden_low: np.ndarray, radius: float) -> np.ndarray:
+    """Centres (k, 2) of clusters hidden on one side: ``radius`` inside the other edge across the
+    line of sight (beam order runs counter-clockwise, so the low end is ``left``, the least
+    ``across``) and, along it, the mean over the points of where a circle of ``radius`` through
+    each puts it. ``across``/``along`` are the points' offsets from their cluster's ``mean``
+    (k, 2), ``left``/``right`` the clusters' bounds of ``across``, ``away`` the unit lines of sight."""
+    k = len(mean)
+    centre_across = np.where(hidden_low, right - radius, left + radius)
+    behind = along + np.sqrt(np.maximum(radius**2 - (across - centre_across[labels]) ** 2, 0.0))
+    centre_along = np.bincount(labels, behind, k) / np.maximum(np.bincount(labels, minlength=k), 1)
+    normal = np.stack([-away[:, 1], away[:, 0]], axis=1)  # the direction in which ``across`` grows
+    return mean + centre_across[:, None] * normal + centre_along[:, None] * away
+
+
+def _merge(centre: np.ndarray, width: np.ndarray, count: np.ndarray, occluded: np.ndarray, radius: float):
+    """Joins clusters within ``radius`` of each other (e.g. two legs): mean centre, overall width,
+    occluded if any part is."""
     d = np.sqrt(((centre[:, None] - centre[None]) ** 2).sum(-1))
     n, labels = connected_components(csr_matrix(d < radius), directed=False)
     size = np.bincount(labels, minlength=n)
     merged = np.stack([np.bincount(labels, centre[:, 0], n), np.bincount(labels, centre[:, 1], n)], 1) / size[:, None]
     span = np.zeros(n)
     np.maximum.at(span, labels, np.sqrt(((centre - merged[labels]) ** 2).sum(1)) * 2 + width)
-    return merged, span, np.bincount(labels, count, n).astype(int)
+    return merged, span, np.bincount(labels, count, n).astype(int), np.bincount(labels, occluded, n) > 0
 
 
-def _extent(values: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
+def _bounds(values: np.ndarray, labels: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The least and greatest value (k,) of each cluster."""
     hi = np.full(k, -np.inf)
     lo = np.full(k, np.inf)
     np.maximum.at(hi, labels, values)
     np.minimum.at(lo, labels, values)
-    return hi - lo
+    return lo, hi

@@ -107,12 +107,15 @@ class Detection:
     """A person candidate from one scan: cluster centre in the map frame.
 
     ``width`` is the cluster's largest extent (m) and ``n_points`` its number of
-    returns, kept so that a consumer can apply its own plausibility checks.
+    returns, kept so that a consumer can apply its own plausibility checks;
+    ``occluded``: a nearer return (or the field of view's end) cuts the cluster
+    off on a side: part of the body was hidden (see ``DetectorConfig.body_radius``).
     """
 
     position: np.ndarray
     width: float
     n_points: int
+    occluded: bool = False
 
 
 @dataclass(frozen=True)

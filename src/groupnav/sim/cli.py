@@ -136,20 +136,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def tracker_config(overrides: list[str]) -> TrackerConfig:
-    """TrackerConfig with ``--set KEY=VALUE`` overrides of its numeric fields."""
-    values = parse_overrides(overrides, settable_fields(TrackerConfig), "KEY=VALUE", "TrackerConfig")
-    return replace(TrackerConfig(), **values)
+def perception_configs(overrides: list[str], legs: bool = False) -> tuple[TrackerConfig, DetectorConfig]:
+    """TrackerConfig and DetectorConfig with ``--set KEY=VALUE`` (TrackerConfig) and
+    ``detector.KEY=VALUE`` overrides of their numeric fields; ``legs``: the leg detector's
+    defaults (clusters within LEG_MERGE_RADIUS merged)."""
+    known = {**settable_fields(TrackerConfig), **settable_fields(DetectorConfig, "detector.")}
+    values = parse_overrides(overrides, known, "KEY=VALUE (TrackerConfig) or detector.KEY=VALUE (DetectorConfig)")
+    detector = {k.partition(".")[2]: v for k, v in values.items() if k.startswith("detector.")}
+    tracker = {k: v for k, v in values.items() if not k.startswith("detector.")}
+    base = DetectorConfig(merge_radius=LEG_MERGE_RADIUS) if legs else DetectorConfig()
+    return replace(TrackerConfig(), **tracker), replace(base, **detector)
 
 
 def _cmd_track_eval(args: argparse.Namespace) -> int:
     """Tracks from simulated scans while the robot drives straight to its goal; scores against truth."""
-    tracker = tracker_config(args.set)
+    tracker, detector = perception_configs(args.set, args.legs)
     scenario = scenario_from_args(args)
     lidar = LidarConfig(noise_std=args.range_noise, legs=args.legs)
     pose_noise = PoseNoise(xy_std=args.pose_xy_std, yaw_std_deg=args.pose_yaw_std_deg)
     world = World(scenario, lidar=lidar, pose_noise=pose_noise)
-    detector = DetectorConfig(merge_radius=LEG_MERGE_RADIUS) if args.legs else None
     result = run_tracking_episode(world, Perception(world.prior_map(), detector, tracker), radius=args.radius,
                                   threshold=args.threshold)
     out = {"scenario": scenario.name, "seed": world.seed, **result}
@@ -190,8 +195,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--legs", action="store_true", help="people appear to the lidar as two legs (the detector then pairs clusters within 0.45 m)")
     q.add_argument("--radius", type=float, default=10.0, help="evaluate pedestrians within this range (m)")
     q.add_argument("--threshold", type=float, default=0.5, help="match distance (m)")
-    q.add_argument("--details", action="store_true", help="with --json: add misses, false positives, counts")
-    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a numeric TrackerConfig field, e.g. companion_window=1.5; repeatable")
+    q.add_argument("--details", action="store_true", help="with --json: add misses, false positives, counts and "
+                   "the detections' distance to the nearest true centre")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE|detector.KEY=VALUE",
+                   help="override a numeric TrackerConfig field, e.g. companion_window=1.5, or a DetectorConfig "
+                   "one, e.g. detector.body_radius=0; repeatable")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=_cmd_track_eval)

@@ -15,6 +15,9 @@ Protocol (per scan, pedestrians within ``radius`` of the robot's true position):
 
 A respawned walker is a new pedestrian (new ground-truth id), so respawns do not
 count as switches.
+
+Detections are scored too: each one's distance to the nearest true centre (any
+range), over all detections and over those flagged ``occluded`` (partly hidden).
 """
 
 from __future__ import annotations
@@ -116,12 +119,24 @@ def run_tracking_episode(world: World, perception: Perception, radius: float = 1
     """
     acc = MotAccumulator(radius=radius, threshold=threshold)
     steps = 0
+    errors, occluded = [], []
     while not world.done and not (stop_at_goal and world.robot_at_goal()):
         world.step(drive_to_goal(world.robot.pose, world.robot_goal, world.robot.limits))
         tracks = perception.step(world.scan())
-        acc.add(world.ground_truth(), tracks, world.dt)
+        truth = world.ground_truth()
+        acc.add(truth, tracks, world.dt)
+        if perception.last_detections and len(truth.positions):
+            z = np.array([d.position for d in perception.last_detections])
+            errors.append(np.linalg.norm(z[:, None] - truth.positions[None], axis=-1).min(axis=1))
+            occluded.append([d.occluded for d in perception.last_detections])
         steps += 1
     out = acc.summary()
+    error = np.concatenate(errors) if errors else np.zeros(0)
+    hidden = np.concatenate(occluded).astype(bool) if occluded else np.zeros(0, bool)
+    for name, rows in (("detection", error), ("occluded_detection", error[hidden])):
+        out[f"{name}s"] = len(rows)
+        for q in (50, 90):
+            out[f"{name}_error_p{q}"] = float(np.percentile(rows, q)) if len(rows) else float("nan")
     out["steps"] = steps
     out["duration_s"] = world.t
     out["robot_reached_goal"] = world.robot_at_goal()
