@@ -34,10 +34,12 @@ def add_window(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(episodes=1)
 
 
-def check_window(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Exit 2 unless ``add_window``'s options trace one episode over a non-empty window."""
-    if args.episodes != 1:
-        parser.error(f"--episodes: this script traces one episode (--seed), got {args.episodes}")
+def check_window(parser: argparse.ArgumentParser, args: argparse.Namespace, one_episode: bool = True) -> None:
+    """Exit 2 unless ``add_window``'s options trace a non-empty window of one episode (of at
+    least one with ``one_episode`` False)."""
+    if args.episodes != 1 if one_episode else args.episodes < 1:
+        parser.error(f"--episodes: this script traces {'one episode (--seed)' if one_episode else 'at least one'}, "
+                     f"got {args.episodes}")
     if not args.start < args.end:
         parser.error(f"--start must be before --end, got {args.start} and {args.end}")
 

@@ -62,10 +62,7 @@ def main() -> None:
     parser.add_argument("--radius", type=float, default=6.0, metavar="M", help="tracks this near the robot (m)")
     parser.set_defaults(planner="group-navigan")
     args = parser.parse_args()
-    episodes_asked, args.episodes = args.episodes, 1
-    check_window(parser, args)
-    if episodes_asked < 1 or (args.json and episodes_asked > 1):
-        parser.error(f"--episodes must be >= 1, and 1 with --json (every plan is listed), got {episodes_asked}")
+    check_window(parser, args, one_episode=args.json)  # --json lists every plan: of one episode only
     if args.radius <= 0:
         parser.error(f"--radius must be positive (m), got {args.radius}")
     scenario = load_scenario(args.scenario)
@@ -79,7 +76,7 @@ def main() -> None:
             rows.append(plan_row(r, args.radius))
 
     scored = 0  # rows of the episodes before this one, already scored
-    for _, result in episodes(scenario, args.planner, args.seed, episodes_asked, args.set, on_step):
+    for _, result in episodes(scenario, args.planner, args.seed, args.episodes, args.set, on_step):
         trace = result.trace
         for row in rows[scored:]:
             add_truth(row, trace.ped_xy[min(int(round(row["t"] / trace.dt)), len(trace.ped_xy) - 1)], trace.ped_group)
@@ -90,7 +87,7 @@ def main() -> None:
                      "and the window must fall within the episode")
     missed, false = sum(len(r["missed"]) for r in rows), sum(len(r["false"]) for r in rows)
     together, planned = sum(r["together"] for r in rows), sum(r["planned"] for r in rows)
-    out = {"scenario": scenario.name, "planner": args.planner, "seed": args.seed, "episodes": episodes_asked,
+    out = {"scenario": scenario.name, "planner": args.planner, "seed": args.seed, "episodes": args.episodes,
            "summary": {"plans": len(rows), "missed_pairs": missed, "false_pairs": false, "true_pairs": together,
                        "planned_pairs": planned, "pair_recall": 1 - missed / together if together else None,
                        "pair_precision": 1 - false / planned if planned else None, "group_intrusions": intrusions},

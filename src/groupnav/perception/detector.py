@@ -147,12 +147,12 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
     hidden = _hidden_ends(scan, beams, labels, k, config.occlusion_margin, closed)  # (k, 2): low, high beam end
     occluded = hidden.any(axis=1)
     if config.centre_correction:
+        mean = centre
+        centre = mean + (math.pi / 8.0) * width[:, None] * away
         one_side = hidden[:, 0] != hidden[:, 1]
-        from_edge = (_centre_from_edge(centre, away, across, along, labels, left, right, hidden[:, 0],
-                                       config.body_radius) if config.body_radius > 0 and one_side.any() else None)
-        centre = centre + (math.pi / 8.0) * width[:, None] * away
-        if from_edge is not None:
-            centre[one_side] = from_edge[one_side]
+        if config.body_radius > 0 and one_side.any():
+            centre[one_side] = _centre_from_edge(mean, away, across, along, labels, left, right, hidden[:, 0],
+                                                 config.body_radius)[one_side]
     centre, width, count, occluded = centre[keep], width[keep], count[keep], occluded[keep]
     if config.merge_radius is not None and len(centre) > 1:
         centre, width, count, occluded = _merge(centre, width, count, occluded, config.merge_radius)
