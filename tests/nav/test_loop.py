@@ -11,6 +11,7 @@ from groupnav.errors import GroupnavError
 from groupnav.nav.experiments import SUMMARY_KEYS, run_experiment
 from groupnav.nav.loop import NavConfig, group_rows, people_in_robot_frame, planner_local_config, run_episode
 from groupnav.perception.types import Track
+from groupnav.planning.local import LocalPlanner
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, load_scenario
 
 
@@ -33,12 +34,28 @@ def test_same_seed_same_episode():
     assert (a == b).all()
 
 
-def test_failed_episode_is_recorded_not_raised(tmp_path):
-    config = NavConfig(planner="sgan", predictor_split="nonexistent-split")
-    summary = run_experiment(short(seconds=2.0), "sgan", 1, out=tmp_path, progress=False, config=config)
+def test_failed_episode_is_recorded_not_raised(tmp_path, monkeypatch):
+    """A planner that raises mid-episode fails that episode only; the sweep goes on."""
+    plan, calls = LocalPlanner.plan, iter(range(10**6))
+
+    def fails_at_its_fifth_plan(self, *args, **kwargs):
+        if next(calls) == 5:
+            raise FloatingPointError("local planner diverged")
+        return plan(self, *args, **kwargs)
+
+    monkeypatch.setattr(LocalPlanner, "plan", fails_at_its_fifth_plan)
+    summary = run_experiment(short(seconds=2.0), "direct", 2, out=tmp_path, progress=False)
     assert summary["failed_episodes"] == 1
-    record = json.loads((tmp_path / "paper-2groups_sgan_episodes.jsonl").read_text())
-    assert record["status"] == "failed" and "nonexistent-split" in record["error"]
+    first, second = map(json.loads, (tmp_path / "paper-2groups_direct_episodes.jsonl").read_text().splitlines())
+    assert first["status"] == "failed" and "local planner diverged" in first["error"]
+    assert second["status"] == "ok" and second["metrics"]["path_length"] > 0
+
+
+def test_missing_weights_are_refused_before_the_sweep(tmp_path):
+    config = NavConfig(planner="sgan", predictor_split="nonexistent-split")
+    with pytest.raises(GroupnavError, match="nonexistent-split"):
+        run_experiment(short(seconds=2.0), "sgan", 3, out=tmp_path, progress=False, config=config)
+    assert not any(tmp_path.iterdir())
 
 
 def test_cli_json_summary(tmp_path, capsys, monkeypatch):
@@ -213,7 +230,12 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     assert main([*base, "--planner", "direct-timed", "--set", "detector.body_radius=0.19"]) == 0
     assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
     assert main([*base, "--planner", "direct-timed", "--set", "detector.body_radius=-0.2"]) == 2
-    assert "body_radius and occlusion_margin must be >= 0" in capsys.readouterr().err
+    assert "detector.body_radius must be >= 0, got -0.2" in capsys.readouterr().err
+    assert main([*base, "--planner", "direct", "--set", "local.max_speed=-1"]) == 2
+    assert "local.max_speed must be > 0, got -1.0" in capsys.readouterr().err
+    for missing in ("x.pt", str(scenario)):  # absent, then not a checkpoint: refused before any episode runs
+        assert main([*base, "--planner", "group-navigan", "--checkpoint", missing]) == 2
+        assert f"checkpoint {missing}" in capsys.readouterr().err
 
 
 def test_planners_drive_their_own_local_planner_unless_told():

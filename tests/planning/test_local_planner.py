@@ -320,9 +320,16 @@ def test_approach_distance_drives_on_behind_a_walker_coming_at_the_robot_instead
     assert [p.speed_cap for p in far] == [0.0, 0.0] and np.array_equal(far[0].path, far[1].path)
 
 
-def test_approach_distance_must_not_be_negative():
-    with pytest.raises(GroupnavError, match="approach_distance must be at least 0 m"):
-        LocalPlannerConfig(approach_distance=-1.0)
+@pytest.mark.parametrize("field, value, message", [
+    ("approach_distance", -1.0, r"local\.approach_distance must be >= 0, got -1\.0"),
+    ("max_speed", -1.0, r"local\.max_speed must be > 0"),
+    ("range", float("nan"), r"local\.range must be > 0, got nan"),
+    ("scales", (1.0, 0.0), "scales must be > 0"),
+    ("min_range", 5.0, "min_range at most range"),
+])
+def test_config_out_of_range_is_refused(field, value, message):
+    with pytest.raises(GroupnavError, match=message):
+        LocalPlannerConfig(**{field: value})
 
 
 @pytest.mark.parametrize("speeds", [(0.6, 1.0), (1.0, -0.3), ()])

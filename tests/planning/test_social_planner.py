@@ -149,6 +149,10 @@ def test_bad_following_settings_are_refused_by_name():
         SocialPlannerConfig(follow_time_budget=-1.0)
     with pytest.raises(GroupnavError, match="follow_min_distance"):
         SocialPlannerConfig(follow_distance=3.0, follow_min_distance=4.0)
+    with pytest.raises(GroupnavError, match="social.num_samples must be > 0, got 0"):
+        SocialPlannerConfig(num_samples=0)
+    with pytest.raises(GroupnavError, match="social.follow_distance must be >= 0"):
+        SocialPlannerConfig(follow_distance=-3.0)
 
 
 def test_following_ends_for_a_group_that_will_walk_into_the_slot():

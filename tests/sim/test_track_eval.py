@@ -1,4 +1,5 @@
 import json
+import re
 
 import numpy as np
 import pytest
@@ -69,6 +70,17 @@ def test_track_eval_detector_overrides_and_detection_errors(capsys):
     assert edge["detection_error_p90"] < mean["detection_error_p90"]
     assert main(args + ["--set", "detector.warp=1"]) == 2
     assert "detector.body_radius" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--set", "detector.eps=-1"], "detector.eps must be > 0, got -1.0"),
+    (["--set", "detector.min_width=1.0"], r"detector.min_width \(1.0\) must be at most max_width"),
+    (["--set", "birth_hits=0"], "tracker.birth_hits must be > 0, got 0"),
+    (["--range-noise", "-0.1"], "lidar.noise_std must be >= 0, got -0.1"),
+])
+def test_track_eval_refuses_settings_out_of_range(flags, message, capsys):
+    assert main(["sim", "track-eval", "--scenario", "paper-2groups", "--duration", "1", *flags]) == 2
+    assert re.search(message, capsys.readouterr().err)
 
 
 def test_paper_6groups_tracking_meets_the_target():

@@ -16,7 +16,7 @@ from tqdm import tqdm
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import mean_ci95
 from groupnav.nav.loop import PLANNERS, NavConfig, planner_local_config, run_episode
-from groupnav.predict.registry import shipped_weights
+from groupnav.predict.registry import build_predictor, shipped_weights
 from groupnav.sim.scenario import Scenario
 
 # summary key → (per-episode key, transform)
@@ -123,6 +123,11 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
     """``workers`` episodes at a time on the joblib ``backend`` (``workers`` -1: all cores,
     or all of a Ray cluster's)."""
     config = replace(config or NavConfig(), planner=planner)
+    if planner not in PLANNERS:
+        raise GroupnavError(f"unknown planner {planner!r}; valid: {', '.join(PLANNERS)}")
+    predictor = PLANNERS[planner].predictor
+    if predictor is not None:  # a missing or unreadable checkpoint is refused once, not failed in every episode
+        build_predictor(predictor, config.predictor_split, config.predictor_checkpoint)
     seeds = [seed + k for k in range(episodes)]
     bar = dict(desc=f"{planner} {scenario.name}", total=episodes, disable=not progress)
     if workers == 1:

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import Detection, PriorMap, Scan
 
 
@@ -71,9 +71,10 @@ class DetectorConfig:
     occlusion_margin: float = 0.1  # m: a neighbouring beam this much nearer hides the cluster's end
 
     def __post_init__(self) -> None:
-        if self.body_radius < 0 or self.occlusion_margin < 0:
-            raise GroupnavError(f"detector: body_radius and occlusion_margin must be >= 0 m, got {self.body_radius} "
-                                f"and {self.occlusion_margin}")
+        check_ranges(self, "detector", positive=("max_range", "eps", "min_points", "max_width", "merge_radius"),
+                     non_negative=("map_tolerance", "min_width", "body_radius", "occlusion_margin"))
+        if self.min_width > self.max_width:
+            raise GroupnavError(f"detector.min_width ({self.min_width}) must be at most max_width ({self.max_width})")
 
 
 _TRIG: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from groupnav.errors import check_ranges
 from groupnav.perception.types import Detection, Scan, Track
 
 
@@ -67,6 +68,13 @@ class TrackerConfig:
     history_len: int = 8
     history_step: float = 0.4  # s
     log_len: int = 40
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "tracker", positive=("accel_std", "meas_std", "init_vel_std", "gate_chi2", "gate_max",
+                                                "birth_hits", "death_misses", "occlusion_radius", "companion_radius",
+                                                "history_len", "history_step", "log_len"),
+                     non_negative=("gate_growth", "max_occluded", "report_coast", "occlusion_margin",
+                                   "companion_window", "companion_drift", "merge_distance"))
 
 
 class Tracker:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import Track
 from groupnav.planning.geometry import points_along
 from groupnav.predict.base import Predictor, constant_velocity_goal
@@ -97,6 +97,11 @@ class SocialPlannerConfig:
     obstacle_reach_margin: float = 1.0  # m
 
     def __post_init__(self) -> None:
+        check_ranges(self, "social", positive=("waypoint_distance", "interaction_radius", "goal_reach", "num_samples",
+                                               "period", "join_distance", "follow_range", "follow_lateral",
+                                               "obstacle_spacing"),
+                     non_negative=("join_angle_deg", "follow_min_speed", "follow_distance", "yield_distance",
+                                   "yield_horizon", "obstacle_horizon", "obstacle_reach_margin"))
         if self.top_speed <= 0 or self.follow_time_budget < 0:
             raise GroupnavError(f"social: top_speed must be > 0 and follow_time_budget >= 0, got {self.top_speed} "
                                 f"and {self.follow_time_budget}")

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groupnav.errors import GroupnavError, check_ranges
+
 
 @dataclass(frozen=True)
 class LidarConfig:
@@ -30,6 +32,14 @@ class LidarConfig:
     leg_offset: float = 0.1  # m, each leg's lateral offset from the body centre
     stride: float = 0.15  # m, fore-aft swing amplitude of a leg
     step_length: float = 0.7  # m walked per full gait cycle
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "lidar", positive=("fov_deg", "resolution_deg", "range_max", "body_scale", "leg_radius",
+                                              "step_length"),
+                     non_negative=("range_min", "noise_std", "leg_offset", "stride"))
+        if self.range_min >= self.range_max or self.fov_deg > 360:
+            raise GroupnavError(f"lidar: range_min ({self.range_min}) must be below range_max ({self.range_max}) and "
+                                f"fov_deg ({self.fov_deg}) at most 360")
 
     def angles(self) -> np.ndarray:
         n = int(round(self.fov_deg / self.resolution_deg))

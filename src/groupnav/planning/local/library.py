@@ -20,6 +20,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from groupnav.errors import check_ranges
+
 @dataclass(frozen=True)
 class LibraryConfig:
     """Shape of the library; defaults follow CMU's local planner (design.md §7)."""
@@ -32,6 +34,11 @@ class LibraryConfig:
     clearance: float = 0.45  # m, an obstacle point this close to a path blocks it
     grid_resolution: float = 0.05  # m; the clearance is 9 cells, finer buys nothing
     arc_resolution: float = 0.05  # m, quantum of the stored first-contact arc length
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "library", positive=("segment_length", "offsets_per_segment", "spacing_decay",
+                                                "sample_spacing", "clearance", "grid_resolution", "arc_resolution"),
+                     non_negative=("first_spacing_deg",))
 
     @property
     def path_length(self) -> float:

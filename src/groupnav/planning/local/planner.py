@@ -21,7 +21,7 @@ import numpy as np
 
 from groupnav import kernels
 from groupnav.data.windows import ragged_arange
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, check_ranges
 from groupnav.planning.geometry import points_along
 from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_library
 from groupnav.sim.robot import Command
@@ -116,12 +116,22 @@ class LocalPlannerConfig:
     approach_distance: float = 0.0
 
     def __post_init__(self) -> None:
+        check_ranges(self, "local", positive=("rotation_step_deg", "points_to_block", "range", "range_step", "min_range",
+                                              "voxel_size", "lookahead", "yaw_gain", "max_yaw_rate", "max_speed",
+                                              "accel", "people_horizon", "people_step", "people_radius",
+                                              "people_accel", "group_space_spacing", "group_space_max_gap"),
+                     non_negative=("max_rotation_from_goal_deg", "dir_weight", "heading_tolerance",
+                                   "heading_slow_range", "slow_down_distance", "goal_tolerance", "people_min_speed",
+                                   "people_arc_before", "people_arc_after", "people_min_score",
+                                   "people_min_score_along_deg", "people_min_score_along_after", "people_slow_speed",
+                                   "people_fallback_speed", "group_space_horizon", "approach_distance"))
+        if not self.scales or min(self.scales) <= 0 or self.min_range > self.range:
+            raise GroupnavError(f"local: scales must be > 0 and min_range at most range, got scales {self.scales}, "
+                                f"min_range {self.min_range} and range {self.range}")
         speeds = np.asarray(self.people_speeds, float)
         if not len(speeds) or speeds.min() < 0 or (np.diff(speeds) >= 0).any():
             raise GroupnavError(f"people_speeds must be speeds (m/s) from fastest to slowest, each at least 0, "
                                 f"got {self.people_speeds}")
-        if self.approach_distance < 0:
-            raise GroupnavError(f"approach_distance must be at least 0 m (0: off), got {self.approach_distance}")
         if self.people_fallback not in PEOPLE_FALLBACKS:
             raise GroupnavError(f"people_fallback must be one of {', '.join(PEOPLE_FALLBACKS)}, got {self.people_fallback!r}")
 
