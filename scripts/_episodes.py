@@ -8,6 +8,7 @@ import math
 from dataclasses import replace
 from typing import Callable, Iterator
 
+from groupnav.cli import seed_arg
 from groupnav.nav.cli import _nav_config
 from groupnav.nav.loop import EpisodeResult, StepRecord, run_episode
 from groupnav.report import print_json
@@ -20,7 +21,7 @@ def episode_parser(description: str, json_help: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--planner", default="direct")
     parser.add_argument("--scenario", default="paper-6groups")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_arg, default=0)
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--set", action="append", default=[], metavar="social.KEY=VALUE|local.KEY=VALUE")
     parser.add_argument("--json", action="store_true", help=json_help)

@@ -34,6 +34,7 @@ import numpy as np
 from _episodes import print_report
 from tqdm import tqdm
 
+from groupnav.cli import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, disturbance, mean_ci95, window_disturbance
 from groupnav.overrides import parse_overrides, settable_fields
@@ -101,7 +102,7 @@ def crowd_params(items: list[str]) -> SocialForceParams:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper-6groups")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_arg, default=0)
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--nudge", default="0.001,0.01,0.1", help="comma-separated nudge sizes (m)")
     parser.add_argument("--walkers", type=int, default=1, help="walkers nudged per episode")

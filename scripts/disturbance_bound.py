@@ -36,6 +36,7 @@ import numpy as np
 from _episodes import print_report
 from tqdm import tqdm
 
+from groupnav.cli import seed_arg
 from groupnav.nav.loop import score_records
 from groupnav.planning.spacetime import robot_force
 from groupnav.sim.crowd import SocialForceParams
@@ -188,7 +189,7 @@ def run_clairvoyant(scenario: Scenario, seed: int, deadline: float, replan: floa
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper-6groups")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_arg, default=0)
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--deadline", type=float, default=28.0, help="arrive within this many seconds")
     parser.add_argument("--replan", type=float, default=2.0, help="seconds between plans (0: plan once)")

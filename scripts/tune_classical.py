@@ -19,6 +19,7 @@ from functools import partial
 import numpy as np
 
 import groupnav.nav.loop as loop
+from groupnav.cli import seed_arg
 from groupnav.nav.experiments import run_experiment
 from groupnav.planning.classical import (CONTROLLERS, OrcaConfig, OrcaController, SocialForceController,
                                         SocialForceRobotConfig)
@@ -31,7 +32,7 @@ SHOWN = ["success_rate", "collisions_per_episode", "group_intrusions_per_episode
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("robot", choices=list(ROBOTS))
-    p.add_argument("--seed", type=int, default=1000)
+    p.add_argument("--seed", type=seed_arg, default=1000)
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--scenarios", default="paper-2groups,paper-6groups")
     p.add_argument("grid", nargs="*", help="KEY=V1,V2,...")

@@ -68,3 +68,22 @@ def test_cv_matches_reference(capsys, data_root):
     for split, (ade, fde) in ref.items():
         assert abs(cv["splits"][split]["ade"] - ade) <= 0.03 and abs(cv["splits"][split]["fde"] - fde) <= 0.03
     assert abs(cv["avg"]["ade"] - 0.34) <= 0.02 and abs(cv["avg"]["fde"] - 0.70) <= 0.02
+
+
+@pytest.mark.parametrize("command", [["demo"], ["sim", "track-eval", "--scenario", "paper-2groups"],
+                                     ["nav", "run", "--scenario", "paper-2groups", "--planner", "direct"]])
+def test_negative_seed_is_refused(capsys, command):
+    with pytest.raises(SystemExit) as exit_:
+        main([*command, "--seed", "-1"])
+    assert exit_.value.code == 2 and "argument --seed: expected an integer >= 0, got '-1'" in capsys.readouterr().err
+
+
+def test_unwritable_output_folder_is_refused_before_the_sweep(capsys, tmp_path, monkeypatch):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    ran = []
+    monkeypatch.setattr("groupnav.nav.experiments._episode", lambda *a: ran.append(a))
+    code, _, err = run(capsys, "nav", "run", "--scenario", "paper-2groups", "--planner", "direct", "--episodes", "1",
+                       "--out", str(blocker / "runs"))
+    assert code == 2 and err.startswith(f"groupnav: error: {blocker / 'runs'}: ") and "Traceback" not in err
+    assert not ran

@@ -27,6 +27,17 @@ COMMAND_MODULES = (
 )
 
 
+def seed_arg(text: str) -> int:
+    """The type of every ``--seed``: numpy's generators take integers >= 0 only."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="groupnav",
@@ -60,6 +71,10 @@ def main(argv: list[str] | None = None) -> int:
         # Output piped into `head` and the like: not an error of ours.
         sys.stderr.close()
         return 0
+    except OSError as exc:  # a path given that cannot be read or written (--out on a read-only disk, ...)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"groupnav: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("groupnav: interrupted", file=sys.stderr)
         return 130

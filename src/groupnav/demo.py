@@ -16,6 +16,7 @@ import json
 import time
 from pathlib import Path
 
+from groupnav.cli import seed_arg
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.loop import NavConfig, parse_planners, run_episode
 from groupnav.report import markdown_table, print_json
@@ -84,7 +85,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("demo", help="the main job: the paper's scene with and without the social model")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--scenario", default="paper-6groups", help="built-in name or TOML file")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--planners", default=",".join(DEMO_PLANNERS), help="comma-separated, compared in one figure")
     p.add_argument("--mcap", metavar="FILE", help="also record every planner's episode for Foxglove, topics under "
                    "/<planner> (needs groupnav[foxglove])")

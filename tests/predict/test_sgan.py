@@ -132,8 +132,12 @@ def test_checkpoint_round_trip_weights_only(tmp_path):
     with pytest.raises(GroupnavError, match="another data protocol: obs_len=8 \\(expected 12\\)"):
         load_checkpoint(path, protocol={"obs_len": 12})
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(GroupnavError, match="cannot be read"):
+    with pytest.raises(GroupnavError, match="cannot be read as a groupnav checkpoint") as refused:
         load_checkpoint(tmp_path / "junk.pt")
+    assert "weights_only" not in str(refused.value) and "\n" not in str(refused.value)  # not torch's advice
+    (tmp_path / "cut.pt").write_bytes(path.read_bytes()[:3000])
+    with pytest.raises(GroupnavError, match="cut.pt cannot be read as a groupnav checkpoint"):
+        load_checkpoint(tmp_path / "cut.pt")
     assert not list(tmp_path.glob("*.tmp"))
 
 

@@ -7,6 +7,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from groupnav.cli import seed_arg
 from groupnav.data.paths import data_subdir
 from groupnav.groups.data import SEQUENCES, load_sequences
 from groupnav.groups.evaluate import METRICS, MODELS, PROTOCOLS, EvalConfig, evaluate, statistics
@@ -86,7 +87,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 def _training(p: argparse.ArgumentParser) -> None:
     defaults = TrainConfig()
     p.add_argument("--n-pairs", type=int, default=defaults.n_pairs, help="subsampled training pairs (default %(default)s)")
-    p.add_argument("--seed", type=int, default=defaults.seed, help="subsampling seed (default %(default)s)")
+    p.add_argument("--seed", type=seed_arg, default=defaults.seed, help="subsampling seed (default %(default)s)")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from groupnav.cli import seed_arg
 from groupnav.report import markdown_table, print_json
 
 
@@ -40,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "built-in name); default none: every return is a person candidate")
     p.add_argument("--predictor", default="group-navigan", help="the social planner's predictor (default group-navigan)")
     p.add_argument("--split", default="univ", help="whose shipped weights (default univ)")
-    p.add_argument("--seed", type=int, default=0, help="the predictor's sampling seed")
+    p.add_argument("--seed", type=seed_arg, default=0, help="the predictor's sampling seed")
     p.add_argument("--out", default="out/replay", help="folder for tracks.csv, plans.jsonl, summary.json")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_cmd_replay)

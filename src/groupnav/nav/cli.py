@@ -7,6 +7,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from groupnav.cli import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
@@ -127,7 +128,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--scenario", required=True, help="built-in name or TOML file")
     run.add_argument("--planner", required=True, help=f"one of: {', '.join(PLANNERS)}")
     run.add_argument("--episodes", type=int, default=10)
-    run.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    run.add_argument("--seed", type=seed_arg, default=0, help="episode k uses seed + k")
     run.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib; -1: all cores)")
     run.add_argument("--backend", default="loky", choices=BACKENDS,
                      help="joblib backend for --workers > 1; ray: a Ray cluster (pip install ray)")
@@ -156,7 +157,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     table.add_argument("--episodes", type=int, default=200, help="per planner and scenario (default 200)")
     table.add_argument("--planners", default=",".join(PLANNERS), help="comma-separated (default: all)")
     table.add_argument("--scenarios", default=",".join(TABLE_SCENARIOS), help="comma-separated")
-    table.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    table.add_argument("--seed", type=seed_arg, default=0, help="episode k uses seed + k")
     table.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib; -1: all cores)")
     table.add_argument("--backend", default="loky", choices=BACKENDS, help="joblib backend, as for nav run")
     table.add_argument("--out", default="runs/nav_table",

@@ -128,6 +128,9 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
     predictor = PLANNERS[planner].predictor
     if predictor is not None:  # a missing or unreadable checkpoint is refused once, not failed in every episode
         build_predictor(predictor, config.predictor_split, config.predictor_checkpoint)
+    if out is not None:  # before the sweep: a folder that cannot be made fails now, not after it
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
     seeds = [seed + k for k in range(episodes)]
     bar = dict(desc=f"{planner} {scenario.name}", total=episodes, disable=not progress)
     if workers == 1:
@@ -147,8 +150,6 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
         "metrics": summarise(records),
     }
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
         with (out / f"{scenario.name}_{planner}_episodes.jsonl").open("w") as f:
             for r in records:
                 f.write(json.dumps(r) + "\n")

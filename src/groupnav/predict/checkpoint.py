@@ -44,7 +44,11 @@ def load_checkpoint(
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # a truncated or foreign file: say which, not a pickle traceback
-        raise GroupnavError(f"checkpoint {path} cannot be read as a groupnav checkpoint: {exc}") from None
+        # torch's text goes on to suggest weights_only=False, which a checkpoint of ours never needs
+        text = str(exc).partition("WeightsUnpickler error:")[2].strip() or str(exc).strip()
+        reason = text.splitlines()[0] if text else type(exc).__name__
+        raise GroupnavError(f"checkpoint {path} cannot be read as a groupnav checkpoint ({reason}); "
+                            "`groupnav predict train` writes them") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise GroupnavError(f"{path} is not a groupnav checkpoint (no '{FORMAT}' format field)")
     if model_type is not None and state.get("model_type") != model_type:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from groupnav.cli import seed_arg
 from groupnav.data.cli import add_data_dir_option
 from groupnav.data.splits import SPLITS, check_split
 from groupnav.data.windows import WindowConfig, load_windows
@@ -120,7 +121,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--obs-len", type=int, default=8, help="observed steps of 0.4 s (default 8)")
     p.add_argument("--pred-len", type=int, default=8, help="predicted steps of 0.4 s (default 8)")
     p.add_argument("--samples", type=int, default=20, help="K samples for best-of-K (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sampling generator (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="seed of the sampling generator (default 0)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -145,7 +146,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tr.add_argument("--out", help="run folder (default runs/MODEL_SPLIT_OBS_PRED)")
     tr.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
     tr.add_argument("--max-minutes", type=float, help="stop cleanly after this much wall time (resume later)")
-    tr.add_argument("--seed", type=int, help="seed (default 0)")
+    tr.add_argument("--seed", type=seed_arg, help="seed (default 0)")
     tr.add_argument("--device", help="auto (default: CUDA when present), cpu, cuda")
     tr.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_data_dir_option(tr)

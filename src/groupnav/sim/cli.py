@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from groupnav.cli import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.perception import DetectorConfig, Perception
@@ -48,7 +49,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", required=True,
                    help=f"built-in name ({', '.join(builtin_names())}) or path to a TOML file")
-    p.add_argument("--seed", type=int, help="episode seed (default: the scenario's)")
+    p.add_argument("--seed", type=seed_arg, help="episode seed (default: the scenario's)")
     p.add_argument("--groups", type=int, help="number of groups (--scenario random)")
     p.add_argument("--group-size", type=int, help="people per group (--scenario random)")
     p.add_argument("--duration", type=float, help="episode length in seconds (default: the scenario's)")
