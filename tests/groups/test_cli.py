@@ -1,6 +1,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from groupnav.cli import main
 from groupnav.groups.data import SEQUENCES
 
@@ -34,3 +36,15 @@ def test_bad_label_file_exits_2(synthetic_groups_dir: Path, capsys):
     (synthetic_groups_dir / "hotel" / "groups.txt").write_text("1 2\n3 four\n")
     assert main(["groups", "stats", "--data-dir", str(synthetic_groups_dir)]) == 2
     assert "hotel/groups.txt:2" in capsys.readouterr().err
+
+
+def test_settings_out_of_range_exit_2(synthetic_groups_dir: Path, capsys):
+    args = ["--data-dir", str(synthetic_groups_dir)]
+    with pytest.raises(SystemExit) as exit_:
+        main(["groups", "eval", "--threshold", "1.5", *args])
+    assert exit_.value.code == 2
+    assert "argument --threshold: expected a probability in [0, 1], got '1.5'" in capsys.readouterr().err
+    assert main(["groups", "eval", "--n-pairs", "-5", *args]) == 2
+    assert "groups.n_pairs must be > 0, got -5" in capsys.readouterr().err
+    assert main(["groups", "train", "--n-pairs", "3", *args]) == 2  # a few pairs per sequence, none of them in a group
+    assert "leave none of a class in some sequence" in capsys.readouterr().err

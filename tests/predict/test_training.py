@@ -9,7 +9,7 @@ import torch
 
 from groupnav.cli import main
 from groupnav.errors import GroupnavError
-from groupnav.predict.training import TrainingDiverged, load_train_config, train
+from groupnav.predict.training import TrainingDiverged, load_train_config, resolve_device, train
 
 
 def quick_config(**kw):
@@ -66,6 +66,13 @@ def test_config_errors(tmp_path):
     assert config.model == "sgan" and config.model_overrides == {"d_score_relu": True}
     shipped = load_train_config(Path(__file__).parents[2] / "configs" / "sgan_20v.toml")
     assert shipped.model_overrides == {"d_score_relu": True}
+    with pytest.raises(GroupnavError, match="max_minutes and threads must be >= 0"):
+        load_train_config(overrides=["max_minutes=-1"])
+    with pytest.raises(GroupnavError, match="--device tpu: expected auto, cpu, cuda or cuda:N"):
+        resolve_device("tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(GroupnavError, match="sees no CUDA device"):
+            resolve_device("cuda")
 
 
 def test_cli_train_and_eval(tiny_root, tmp_path, capsys):

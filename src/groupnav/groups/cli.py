@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -80,6 +81,16 @@ def _cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
+    return value
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data-dir", help="data root or its groups/ folder (default: $GROUPNAV_DATA, else ./data)")
 
@@ -97,7 +108,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = sub.add_parser("eval", help=f"evaluate a classifier on {', '.join(SEQUENCES)}")
     p.add_argument("--protocol", choices=PROTOCOLS, default="loso", help="default %(default)s")
     p.add_argument("--model", choices=MODELS, default="svm", help="default %(default)s")
-    p.add_argument("--threshold", type=float, default=0.5, help="link pairs with p >= this (default %(default)s)")
+    p.add_argument("--threshold", type=_probability, default=0.5, help="link pairs with p >= this (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     _common(p)
     _training(p)
@@ -113,7 +124,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = sub.add_parser("stats", help="fraction of pedestrians in groups, labelled and predicted")
     p.add_argument("--model", choices=MODELS, default="svm", help="default %(default)s")
     p.add_argument("--model-path", type=Path, default=DEFAULT_MODEL_PATH, help="SVM model file (default: shipped)")
-    p.add_argument("--threshold", type=float, default=0.5, help="default %(default)s")
+    p.add_argument("--threshold", type=_probability, default=0.5, help="default %(default)s")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     _common(p)
     p.set_defaults(func=_cmd_stats)

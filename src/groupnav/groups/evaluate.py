@@ -36,6 +36,11 @@ class EvalConfig:
     threshold: float = 0.5
     time_blocks: int = 3
 
+    def __post_init__(self) -> None:
+        if not 0 <= self.threshold <= 1 or self.time_blocks < 2:
+            raise GroupnavError(f"groups: threshold must be a probability in [0, 1] and time_blocks at least 2, "
+                                f"got {self.threshold} and {self.time_blocks}")
+
 
 def frame_partitions(
     seq: LabelledSequence, pf: PairFrames, linked: np.ndarray, samples: np.ndarray

@@ -8,6 +8,7 @@ on one core.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, check_ranges
 from groupnav.groups.features import FeatureConfig
 from groupnav.groups.model import PairClassifier
 
@@ -41,6 +42,11 @@ class TrainConfig:
     C_grid: tuple[float, ...] = (1.0, 10.0)
     gamma_grid: tuple[float, ...] = (0.05, 0.2)
 
+    def __post_init__(self) -> None:
+        check_ranges(self, "groups", positive=("n_pairs", "n_validation", "gate_distance"))
+        if not self.positive_shares or not all(0 < s < 1 for s in self.positive_shares):
+            raise GroupnavError(f"groups.positive_shares must lie in (0, 1), got {self.positive_shares}")
+
 
 def subsample(
     features: list[np.ndarray], labels: list[np.ndarray], n: int, share: float | None,
@@ -49,6 +55,10 @@ def subsample(
     """Gated pairs drawn evenly from each part (``share`` of positives, or the natural mix
     when None); returns (X, y, part index)."""
     per_part = n // len(features)
+    if per_part < 1 or (share is not None and not 1 <= round(per_part * share) < per_part):
+        least = len(features) * (2 if share is None else max(2, math.ceil(0.5 / min(share, 1 - share))))
+        raise GroupnavError(f"{n} pairs over {len(features)} sequences leave none of a class in some sequence"
+                            f"{'' if share is None else f' at a same-group share of {share}'}: use at least {least}")
     xs, ys, parts = [], [], []
     for k, (x, y) in enumerate(zip(features, labels)):
         inside = x[:, 0] <= gate

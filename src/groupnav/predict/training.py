@@ -100,6 +100,9 @@ class TrainConfig:
                 1 <= self.train_horizon_min <= self.train_horizon_max <= self.pred_len):
             raise GroupnavError(f"train horizons must be 0, 0 (off) or 1 <= train_horizon_min <= train_horizon_max "
                                 f"<= pred_len ({self.pred_len}), got {self.train_horizon_min} … {self.train_horizon_max}")
+        if self.max_minutes < 0 or self.threads < 0:
+            raise GroupnavError(f"max_minutes and threads must be >= 0 (0: no limit, torch's default), got "
+                                f"{self.max_minutes} and {self.threads}")
         if not 0 < self.scale_min <= self.scale_max:
             raise GroupnavError(f"scales must satisfy 0 < scale_min <= scale_max, got {self.scale_min} … {self.scale_max}")
 
@@ -156,7 +159,13 @@ def _parse_scalar(raw: str):
 def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
+    try:
+        device = torch.device(name)
+    except RuntimeError:
+        raise GroupnavError(f"--device {name}: expected auto, cpu, cuda or cuda:N") from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise GroupnavError(f"--device {name}: this torch ({torch.__version__}) sees no CUDA device; use cpu or auto")
+    return device
 
 
 def _epoch_order(seed: int, epoch: int, n: int) -> np.ndarray:
