@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from groupnav.eval.prediction import average_over_splits, error_sums
+from groupnav.eval.prediction import ErrorSums, average_over_splits, error_sums
 
 
 def test_scene_min_and_per_ped_differ_on_hand_made_case():
@@ -88,3 +88,7 @@ def test_group_pooling_predictors_get_flags_at_each_files_real_step(tmp_path, mo
     evaluate_predictor(Recorder(), windows, num_samples=1)
     assert seen[0] is not None and seen[0].shape == (windows.num_windows, 2, 2)
     assert steps and all(abs(dt - 10 / 15) < 1e-9 for dt in steps)
+
+
+def test_errors_over_no_pedestrian_are_undefined_not_zero():
+    assert all(np.isnan(v) for r in ErrorSums().means().values() for v in r.values())

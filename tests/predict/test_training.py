@@ -92,3 +92,9 @@ def test_cli_train_and_eval(tiny_root, tmp_path, capsys):
     code = main(["predict", "eval", "--model", "sgan-p", "--split", "hotel", "--data-dir", str(tiny_root),
                  "--checkpoint", str(out / "best.pt")])
     assert code == 2
+
+
+def test_windows_longer_than_every_track_are_refused(tiny_root, capsys):
+    """The tiny scenes' walkers live 20 frames: no window of 8 + 30 exists."""
+    code = main(["predict", "eval", "--model", "cv", "--split", "eth", "--data-dir", str(tiny_root), "--pred-len", "30"])
+    assert code == 2 and "split(s) eth: no test window of 38 consecutive frames" in capsys.readouterr().err

@@ -38,8 +38,9 @@ class ErrorSums:
         return self
 
     def means(self) -> dict[str, dict[str, float]]:
-        """``{"k1": {"ade", "fde"}, "scene_min": {...}, "per_ped": {...}}`` in metres."""
-        n = max(self.peds, 1)
+        """``{"k1": {"ade", "fde"}, "scene_min": {...}, "per_ped": {...}}`` in metres (NaN over
+        no pedestrian: an error of nothing is not zero)."""
+        n = self.peds or np.nan
         return {r: {"ade": self.ade[r] / n, "fde": self.fde[r] / n} for r in REDUCTIONS}
 
 

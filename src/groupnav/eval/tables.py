@@ -48,6 +48,11 @@ def group_percentages(data_dir: str | os.PathLike | None = None) -> dict[str, fl
     return pct
 
 
+def _no_windows(splits: list[str], config: WindowConfig) -> GroupnavError:
+    return GroupnavError(f"split(s) {', '.join(splits)}: no test window of {config.seq_len} consecutive frames with >= "
+                         f"{config.min_peds} full-length pedestrians (--obs-len plus --pred-len too long?)")
+
+
 def evaluate_split(
     model: str,
     split: str | None,
@@ -62,6 +67,8 @@ def evaluate_split(
     """One model on one split's test part (or on ``windows``): the ``predict eval`` JSON."""
     if windows is None:
         windows = load_split(split, "test", config, data_dir)
+        if windows.num_windows == 0:
+            raise _no_windows([split], config)
     predictor = build_predictor(model, split, checkpoint)
     sums = evaluate_predictor(predictor, windows, num_samples, goal_mode, np.random.default_rng(seed))
     return {
@@ -90,6 +97,9 @@ def build_table(
     a K = 1, a scene-min and a per-ped row; goal-conditioned ones a block per goal mode."""
     goal_modes = goal_modes or {}
     windows = {s: load_split(s, "test", config, data_dir) for s in SPLITS}
+    empty = [s for s, w in windows.items() if w.num_windows == 0]
+    if empty:
+        raise _no_windows(empty, config)
     jobs = [(m, g, s) for m in models for g in goal_modes.get(m, ["none"]) for s in SPLITS]
     results: dict[tuple[str, str], dict[str, dict | None]] = {}
     missing: list[str] = []
