@@ -357,6 +357,20 @@ def test_compare_pairs_episodes_by_seed_and_names_bad_lines(tmp_path, capsys):
     assert main(["nav", "compare", a, write("e.jsonl", [odd])]) == 2
     assert "e.jsonl, line 1" in capsys.readouterr().err
 
+    # beside their summaries (as nav run --out writes them): another scene is refused, other code noted
+    runs = {}
+    for name, scenario, code in (("x", "paper-2groups", "c0de"), ("y", "paper-2groups", "c0de"),
+                                 ("z", "paper-6groups", "c0de"), ("w", "paper-2groups", "f00d")):
+        runs[name] = write(f"{name}_episodes.jsonl", [record(0, 1), record(1, 2)])
+        (tmp_path / f"{name}_summary.json").write_text(json.dumps({"scenario": scenario, "code": code}))
+    assert main(["nav", "compare", runs["x"], runs["y"], "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["code"] == {"a": "c0de", "b": "c0de"} and "note" not in captured.err
+    assert main(["nav", "compare", runs["x"], runs["z"]]) == 2
+    assert "A ran paper-2groups, B paper-6groups" in capsys.readouterr().err
+    assert main(["nav", "compare", runs["x"], runs["w"]]) == 0
+    assert "run by different code (digests c0de and f00d)" in capsys.readouterr().err
+
 
 def test_window_disturbance_reads_what_the_robot_does_in_each_window():
     # One walker on the robot's line, walking toward it, and one far off: branches every 2 s

@@ -82,10 +82,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from groupnav.nav.experiments import load_episodes, paired_comparison
+    from groupnav.nav.experiments import load_episodes, paired_comparison, run_summary
 
+    summaries = run_summary(args.a) or {}, run_summary(args.b) or {}
+    scenarios = [s.get("scenario") for s in summaries]
+    if None not in scenarios and scenarios[0] != scenarios[1]:
+        raise GroupnavError(f"A ran {scenarios[0]}, B {scenarios[1]}: a seed pairs two episodes only within one "
+                            "scenario")
     result = paired_comparison(load_episodes(args.a), load_episodes(args.b))
-    result.update(a=args.a, b=args.b)
+    codes = [s.get("code") for s in summaries]
+    result.update(a=args.a, b=args.b, code={"a": codes[0], "b": codes[1]})
+    if None not in codes and codes[0] != codes[1]:
+        print(f"groupnav: note: A and B were run by different code (digests {codes[0]} and {codes[1]}): the "
+              "difference includes the code's", file=sys.stderr)
     if args.json:
         print_json(result)
         return 0

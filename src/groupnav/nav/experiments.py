@@ -183,6 +183,19 @@ def load_episodes(path: str | Path) -> dict[int, dict]:
     return episodes
 
 
+def run_summary(episodes_path: str | Path) -> dict | None:
+    """The ``*_summary.json`` that ``run_experiment`` wrote beside ``episodes_path`` (None
+    when there is none, as for a JSONL copied on its own)."""
+    path = Path(episodes_path)
+    summary = path.with_name(path.name.removesuffix("_episodes.jsonl") + "_summary.json")
+    if not path.name.endswith("_episodes.jsonl") or not summary.is_file():
+        return None
+    try:
+        return json.loads(summary.read_text())
+    except json.JSONDecodeError as exc:
+        raise GroupnavError(f"{summary}: not a run summary ({exc})") from None
+
+
 def paired_comparison(a: dict[int, dict], b: dict[int, dict]) -> dict:
     """B against A on the seeds both ran: per metric the two means and the mean per-seed
     difference B − A with its 95 % CI. Seeded episodes share their crowd, so the paired
