@@ -7,10 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from groupnav.errors import GroupnavError
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.classical import CONTROLLERS
-from groupnav.planning.classical.orca import agent_halfplanes, solve
+from groupnav.planning.classical.common import DriveConfig, SceneConfig
+from groupnav.planning.classical.orca import OrcaConfig, agent_halfplanes, solve
+from groupnav.planning.classical.social_force import SocialForceRobotConfig
 from groupnav.sim.lidar import Lidar, LidarConfig
 from groupnav.sim.robot import Robot, RobotLimits
 from groupnav.sim.scenario import load_scenario
@@ -150,3 +153,15 @@ def test_runs_an_episode_through_the_loop(name):
     result = run_episode(scenario, 0, NavConfig(planner=name, counterfactual=False))
     assert result.metrics["collisions"] == 0
     assert result.trace.robot_xy[-1, 0] > 5.0  # on its way along x
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: OrcaConfig(responsibility=1.5), "orca.responsibility is a share of the avoidance, at most 1"),
+    (lambda: OrcaConfig(time_horizon=0.0), "orca.time_horizon must be > 0"),
+    (lambda: SocialForceRobotConfig(tau=-0.5), "social_force.tau must be > 0"),
+    (lambda: SceneConfig(scan_sectors=0), "scene.scan_sectors must be > 0"),
+    (lambda: DriveConfig(min_speed=-0.1), "drive.min_speed must be >= 0"),
+])
+def test_bad_settings_are_refused_by_name(build, message):
+    with pytest.raises(GroupnavError, match=message):
+        build()

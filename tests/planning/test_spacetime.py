@@ -75,7 +75,8 @@ def test_a_nearer_goal_is_reached_within_the_horizon():
     assert found.cost == pytest.approx(planner.config.time_weight * planner.config.layer * (len(found.path) - 1))
 
 
-@pytest.mark.parametrize("bad", [dict(cell=0.0), dict(layer=5.0), dict(cell=0.8), dict(time_weight=-1.0)])
+@pytest.mark.parametrize("bad", [dict(cell=0.0), dict(layer=5.0), dict(cell=0.8), dict(time_weight=-1.0),
+                                 dict(people_radius=-0.3), dict(goal_tolerance=float("nan"))])
 def test_bad_settings_are_refused_by_name(bad):
     with pytest.raises(GroupnavError, match="spacetime"):
         SpaceTimeConfig(**bad)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from groupnav import kernels
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import PriorMap, Track
 from groupnav.planning.social import STEP, Waypoint
 from groupnav.sim.crowd import SocialForceParams, interaction_terms
@@ -92,10 +92,9 @@ class SpaceTimeConfig:
         if self.max_speed * self.layer < self.cell:
             raise GroupnavError(f"spacetime: a layer ({self.layer} s at {self.max_speed} m/s) must reach at least "
                                 f"one cell ({self.cell} m)")
-        if min(self.time_weight, self.margin, self.waypoint_distance, self.speed_window, self.time_budget,
-               self.late_weight) < 0:
-            raise GroupnavError("spacetime: time_weight, time_budget, late_weight, margin, waypoint_distance and "
-                                "speed_window must be >= 0")
+        check_ranges(self, "spacetime", non_negative=("time_weight", "time_budget", "late_weight", "margin",
+                                                      "people_radius", "wall_margin", "goal_tolerance",
+                                                      "waypoint_distance", "speed_window"))
 
 
 @dataclass(frozen=True)

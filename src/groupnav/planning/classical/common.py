@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groupnav.errors import check_ranges
 from groupnav.perception.detector import DetectorConfig, foreground_points
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.sim.robot import Command, RobotLimits
@@ -29,6 +30,10 @@ class SceneConfig:
     track_clearance: float = 0.5  # returns this close to a track are that person's
     scan_sectors: int = 16  # of the other returns, the nearest in each of this many equal bearing sectors
 
+    def __post_init__(self) -> None:
+        check_ranges(self, "scene", positive=("range", "scan_sectors"),
+                     non_negative=("ped_radius", "map_tolerance", "track_clearance"))
+
 
 @dataclass(frozen=True)
 class DriveConfig:
@@ -38,6 +43,10 @@ class DriveConfig:
     turn_in_place_deg: float = 60.0  # beyond this heading error v = 0: turn first
     min_speed: float = 0.05  # m/s: wanted speeds below this mean standing still
     goal_tolerance: float = 0.2  # m: stop within this (an episode counts 0.3 m as arrived)
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "drive", positive=("heading_gain",),
+                     non_negative=("turn_in_place_deg", "min_speed", "goal_tolerance"))
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.classical.common import (DriveConfig, Scene, SceneConfig, goal_velocity, perceive,
                                                 unicycle_command)
@@ -49,6 +50,12 @@ class OrcaConfig:
     safety_margin: float = 0.2  # added to the radii: the unicycle lags the holonomic velocity it tracks
     scene: SceneConfig = field(default_factory=SceneConfig)
     drive: DriveConfig = field(default_factory=DriveConfig)
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "orca", positive=("time_horizon", "time_horizon_static", "responsibility"),
+                     non_negative=("safety_margin",))
+        if self.responsibility > 1:
+            raise GroupnavError(f"orca.responsibility is a share of the avoidance, at most 1, got {self.responsibility}")
 
 
 def agent_halfplanes(rel_pos: np.ndarray, rel_vel: np.ndarray, radius: np.ndarray | float, time_horizon: float,

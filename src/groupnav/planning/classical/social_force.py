@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.classical.common import (DriveConfig, Scene, SceneConfig, goal_velocity, perceive,
                                                 unicycle_command)
@@ -50,6 +51,10 @@ class SocialForceRobotConfig:
     static_range: float = 0.2  # m, B_s
     scene: SceneConfig = field(default_factory=SceneConfig)
     drive: DriveConfig = field(default_factory=DriveConfig)
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "social_force", positive=("tau", "ped_range", "static_range"),
+                     non_negative=("ped_strength", "lookahead", "anisotropy", "sidestep", "static_strength"))
 
 
 def pedestrian_forces(rel_pos: np.ndarray, ped_vel: np.ndarray, velocity: np.ndarray, radius: float,
