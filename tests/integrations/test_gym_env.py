@@ -107,3 +107,9 @@ def test_missing_extra_names_it(monkeypatch):
     monkeypatch.delitem(sys.modules, "groupnav.integrations.gym_env")
     with pytest.raises(GroupnavError, match=r"pip install 'groupnav\[gym\]'"):
         importlib.import_module("groupnav.integrations.gym_env")
+
+
+def test_a_negative_discomfort_distance_is_refused():
+    with pytest.raises(GroupnavError, match="reward.discomfort_distance must be >= 0"):
+        gym_env.RewardConfig(discomfort_distance=-0.2)
+    assert gym_env.RewardConfig(progress=-1.0, success=-1.0).progress == -1.0  # weights take either sign

@@ -77,6 +77,7 @@ def test_track_eval_detector_overrides_and_detection_errors(capsys):
     (["--set", "detector.min_width=1.0"], r"detector.min_width \(1.0\) must be at most max_width"),
     (["--set", "birth_hits=0"], "tracker.birth_hits must be > 0, got 0"),
     (["--range-noise", "-0.1"], "lidar.noise_std must be >= 0, got -0.1"),
+    (["--pose-xy-std", "-1"], "pose_noise.xy_std must be >= 0, got -1.0"),
 ])
 def test_track_eval_refuses_settings_out_of_range(flags, message, capsys):
     assert main(["sim", "track-eval", "--scenario", "paper-2groups", "--duration", "1", *flags]) == 2

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from groupnav.errors import check_ranges
 from groupnav.integrations import require
 from groupnav.perception.pipeline import Perception
 from groupnav.perception.types import Track
@@ -48,6 +49,9 @@ class RewardConfig:
     discomfort_distance: float = 0.2  # m
     success: float = 1.0
     end_on_collision: bool = True
+
+    def __post_init__(self) -> None:  # the weights take either sign; a distance does not
+        check_ranges(self, "reward", non_negative=("discomfort_distance",))
 
 
 class CrowdNavEnv(gym.Env):

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan
 from groupnav.sim.crowd import Agents, Crowd, SocialForceParams
 from groupnav.sim.lidar import Lidar, LidarConfig, add_noise, body_circles
@@ -30,6 +31,9 @@ class PoseNoise:
     xy_std: float = 0.02
     yaw_std_deg: float = 0.3
     tau: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "pose_noise", positive=("tau",), non_negative=("xy_std", "yaw_std_deg"))
 
 
 @dataclass(frozen=True)
