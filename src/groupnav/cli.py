@@ -10,9 +10,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import Callable, TypeVar
 
 from groupnav import __version__
 from groupnav.errors import GroupnavError
+
+T = TypeVar("T")
 
 # Modules whose ``register`` adds subcommands; a module that is not there yet is skipped.
 COMMAND_MODULES = (
@@ -27,15 +30,23 @@ COMMAND_MODULES = (
 )
 
 
-def seed_arg(text: str) -> int:
-    """The type of every ``--seed``: numpy's generators take integers >= 0 only."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
+def checked_type(parse: Callable[[str], T], valid: Callable[[T], bool], expected: str) -> Callable[[str], T]:
+    """An argparse ``type``: ``parse`` the text and keep it only if ``valid``, else a usage error
+    "expected <expected>, got '<text>'"."""
+    def convert(text: str) -> T:
+        try:
+            value = parse(text)
+        except ValueError:
+            value = None
+        if value is None or not valid(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    return convert
+
+
+# The type of every --seed: numpy's generators take integers >= 0 only.
+seed_arg = checked_type(int, lambda v: v >= 0, "an integer >= 0")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -207,32 +207,26 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     base = ["nav", "run", "--scenario", str(scenario), "--episodes", "1", "--json"]
     assert main([*base, "--planner", "cv", "--set", "social.goal_reach=6.4", "--set", "social.num_samples=2"]) == 0
     capsys.readouterr()
-    assert main([*base, "--planner", "cv", "--set", "social.warp=9"]) == 2
-    assert "social.goal_reach" in capsys.readouterr().err
-    assert main([*base, "--planner", "cv", "--set", "social.num_samples=many"]) == 2
-    assert "expected an int" in capsys.readouterr().err
     assert main([*base, "--planner", "direct", "--checkpoint", "x.pt"]) == 2
     assert "uses no predictor" in capsys.readouterr().err
     assert main([*base, "--planner", "direct-timed", "--set", "local.people_horizon=1.0"]) == 0
     capsys.readouterr()
-    assert main([*base, "--planner", "direct", "--set", "local.warp=1"]) == 2
-    assert "local.people_horizon" in capsys.readouterr().err
-    assert main([*base, "--planner", "direct-timed", "--set", "local.people_speeds=1.0,0.5"]) == 0
-    assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
-    assert main([*base, "--planner", "direct-timed", "--set", "local.people_speeds=fast,slow"]) == 2
-    assert "comma-separated numbers" in capsys.readouterr().err
-    assert main([*base, "--planner", "orca", "--set", "local.range=3.0"]) == 2
-    assert "no local planner" in capsys.readouterr().err
-    assert main([*base, "--planner", "least-force", "--set", "spacetime.horizon=1.0"]) == 0
-    assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
-    assert main([*base, "--planner", "least-force", "--set", "spacetime.cell=0"]) == 2
-    assert "spacetime: horizon, layer, cell" in capsys.readouterr().err
-    assert main([*base, "--planner", "direct-timed", "--set", "detector.body_radius=0.19"]) == 0
-    assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
-    assert main([*base, "--planner", "direct-timed", "--set", "detector.body_radius=-0.2"]) == 2
-    assert "detector.body_radius must be >= 0, got -0.2" in capsys.readouterr().err
-    assert main([*base, "--planner", "direct", "--set", "local.max_speed=-1"]) == 2
-    assert "local.max_speed must be > 0, got -1.0" in capsys.readouterr().err
+    for planner, setting in (("direct-timed", "local.people_speeds=1.0,0.5"), ("least-force", "spacetime.horizon=1.0"),
+                             ("direct-timed", "detector.body_radius=0.19")):
+        assert main([*base, "--planner", planner, "--set", setting]) == 0
+        assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
+    for planner, setting, error in (
+        ("cv", "social.warp=9", "social.goal_reach"),
+        ("cv", "social.num_samples=many", "expected an int"),
+        ("direct", "local.warp=1", "local.people_horizon"),
+        ("direct-timed", "local.people_speeds=fast,slow", "comma-separated numbers"),
+        ("orca", "local.range=3.0", "no local planner"),
+        ("least-force", "spacetime.cell=0", "spacetime: horizon, layer, cell"),
+        ("direct-timed", "detector.body_radius=-0.2", "detector.body_radius must be >= 0, got -0.2"),
+        ("direct", "local.max_speed=-1", "local.max_speed must be > 0, got -1.0"),
+    ):
+        assert main([*base, "--planner", planner, "--set", setting]) == 2
+        assert error in capsys.readouterr().err
     for missing in ("x.pt", str(scenario)):  # absent, then not a checkpoint: refused before any episode runs
         assert main([*base, "--planner", "group-navigan", "--checkpoint", missing]) == 2
         assert f"checkpoint {missing}" in capsys.readouterr().err

@@ -48,8 +48,9 @@ def group_percentages(data_dir: str | os.PathLike | None = None) -> dict[str, fl
     return pct
 
 
-def _no_windows(splits: list[str], config: WindowConfig) -> GroupnavError:
-    return GroupnavError(f"split(s) {', '.join(splits)}: no test window of {config.seq_len} consecutive frames with >= "
+def no_windows_error(where: str, config: WindowConfig) -> GroupnavError:
+    """The error for test data (``where``: the splits or files) without a window of ``config``'s length."""
+    return GroupnavError(f"{where}: no test window of {config.seq_len} consecutive frames with >= "
                          f"{config.min_peds} full-length pedestrians (--obs-len plus --pred-len too long?)")
 
 
@@ -68,7 +69,7 @@ def evaluate_split(
     if windows is None:
         windows = load_split(split, "test", config, data_dir)
         if windows.num_windows == 0:
-            raise _no_windows([split], config)
+            raise no_windows_error(f"split(s) {split}", config)
     predictor = build_predictor(model, split, checkpoint)
     sums = evaluate_predictor(predictor, windows, num_samples, goal_mode, np.random.default_rng(seed))
     return {
@@ -99,7 +100,7 @@ def build_table(
     windows = {s: load_split(s, "test", config, data_dir) for s in SPLITS}
     empty = [s for s, w in windows.items() if w.num_windows == 0]
     if empty:
-        raise _no_windows(empty, config)
+        raise no_windows_error(f"split(s) {', '.join(empty)}", config)
     jobs = [(m, g, s) for m in models for g in goal_modes.get(m, ["none"]) for s in SPLITS]
     results: dict[tuple[str, str], dict[str, dict | None]] = {}
     missing: list[str] = []

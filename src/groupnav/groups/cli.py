@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import warnings
 from pathlib import Path
 
-from groupnav.cli import seed_arg
+from groupnav.cli import checked_type, seed_arg
 from groupnav.data.paths import data_subdir
 from groupnav.groups.data import SEQUENCES, load_sequences
 from groupnav.groups.evaluate import METRICS, MODELS, PROTOCOLS, EvalConfig, evaluate, statistics
@@ -81,14 +80,7 @@ def _cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
-def _probability(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
-    return value
+_probability = checked_type(float, lambda v: 0 <= v <= 1, "a probability in [0, 1]")
 
 
 def _common(p: argparse.ArgumentParser) -> None:

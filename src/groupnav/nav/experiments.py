@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import mean_ci95
-from groupnav.nav.loop import PLANNERS, NavConfig, planner_local_config, run_episode
+from groupnav.nav.loop import PLANNERS, NavConfig, planner_local_config, planner_spec, run_episode
 from groupnav.predict.registry import build_predictor, shipped_weights
 from groupnav.sim.scenario import Scenario
 
@@ -123,9 +123,7 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
     """``workers`` episodes at a time on the joblib ``backend`` (``workers`` -1: all cores,
     or all of a Ray cluster's)."""
     config = replace(config or NavConfig(), planner=planner)
-    if planner not in PLANNERS:
-        raise GroupnavError(f"unknown planner {planner!r}; valid: {', '.join(PLANNERS)}")
-    predictor = PLANNERS[planner].predictor
+    predictor = planner_spec(planner).predictor
     if predictor is not None:  # a missing or unreadable checkpoint is refused once, not failed in every episode
         build_predictor(predictor, config.predictor_split, config.predictor_checkpoint)
     if out is not None:  # before the sweep: a folder that cannot be made fails now, not after it
@@ -187,8 +185,10 @@ def run_summary(episodes_path: str | Path) -> dict | None:
     """The ``*_summary.json`` that ``run_experiment`` wrote beside ``episodes_path`` (None
     when there is none, as for a JSONL copied on its own)."""
     path = Path(episodes_path)
+    if not path.name.endswith("_episodes.jsonl"):
+        return None
     summary = path.with_name(path.name.removesuffix("_episodes.jsonl") + "_summary.json")
-    if not path.name.endswith("_episodes.jsonl") or not summary.is_file():
+    if not summary.is_file():
         return None
     try:
         return json.loads(summary.read_text())

@@ -87,6 +87,13 @@ PLANNERS: dict[str, PlannerSpec] = {
 }
 
 
+def planner_spec(name: str) -> PlannerSpec:
+    """``PLANNERS[name]``, or an error naming the valid planners."""
+    if name not in PLANNERS:
+        raise GroupnavError(f"unknown planner {name!r}; valid: {', '.join(PLANNERS)}")
+    return PLANNERS[name]
+
+
 def parse_planners(text: str) -> list[str]:
     """Comma-separated planner names, each checked against ``PLANNERS``."""
     names = [p.strip() for p in text.split(",") if p.strip()]
@@ -304,8 +311,7 @@ def run_episode(scenario: Scenario, seed: int, config: NavConfig = NavConfig(),
     """One episode; ``on_step`` receives a :class:`StepRecord` every simulator step. The
     stack runs on one thread, as on the robot's one core (the small per-cycle tensors only
     lose from threads, badly so on a loaded machine)."""
-    if config.planner not in PLANNERS:
-        raise GroupnavError(f"unknown planner {config.planner!r}; valid: {', '.join(PLANNERS)}")
+    planner_spec(config.planner)
     if config.disturbance_window < 0:
         raise GroupnavError(f"disturbance_window must be >= 0 s, got {config.disturbance_window}")
     threads = torch.get_num_threads()

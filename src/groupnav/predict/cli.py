@@ -11,7 +11,7 @@ from groupnav.data.splits import SPLITS, check_split
 from groupnav.data.windows import WindowConfig, load_windows
 from groupnav.errors import GroupnavError
 from groupnav.eval.prediction import GOAL_MODES
-from groupnav.eval.tables import SPLIT_TITLES, build_table, evaluate_split, table_markdown
+from groupnav.eval.tables import SPLIT_TITLES, build_table, evaluate_split, no_windows_error, table_markdown
 from groupnav.predict.registry import MODELS, model_spec
 from groupnav.report import markdown_table, print_json
 
@@ -63,10 +63,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     else:
         windows = load_windows(args.test_file, config)
         if windows.num_windows == 0:
-            raise GroupnavError(
-                f"no window of {config.seq_len} consecutive frames with >= {config.min_peds} full-length "
-                f"pedestrians in {', '.join(args.test_file)}"
-            )
+            raise no_windows_error(", ".join(args.test_file), config)
         result = evaluate_split(args.model, None, config, args.samples, args.seed, goal,
                                 windows=windows, checkpoint=args.checkpoint)
         result["files"] = [str(Path(f)) for f in args.test_file]

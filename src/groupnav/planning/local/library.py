@@ -22,6 +22,7 @@ import numpy as np
 
 from groupnav.errors import check_ranges
 
+
 @dataclass(frozen=True)
 class LibraryConfig:
     """Shape of the library; defaults follow CMU's local planner (design.md §7)."""
