@@ -39,7 +39,7 @@ from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, disturbance, mean_ci95, window_disturbance
 from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.sim.crowd import SocialForceParams
-from groupnav.sim.robot import Command
+from groupnav.core.motion import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
 

@@ -40,7 +40,7 @@ from groupnav.cli import seed_arg
 from groupnav.nav.loop import score_records
 from groupnav.planning.spacetime import robot_force
 from groupnav.sim.crowd import SocialForceParams
-from groupnav.sim.robot import Command
+from groupnav.core.motion import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
 

@@ -20,7 +20,8 @@ import numpy as np
 from _episodes import episode_parser, print_report
 
 from groupnav.eval.navigation import counterfactual_deviation, disturbance
-from groupnav.nav.loop import NavConfig, planner_local_config, run_episode
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.nav.planners import planner_local_config
 from groupnav.sim.scenario import load_scenario
 
 

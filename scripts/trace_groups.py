@@ -26,8 +26,8 @@ MATCH = 0.5  # m
 
 def plan_row(r: StepRecord, radius: float) -> dict:
     near = [t for t in r.tracks if np.hypot(*(t.position - r.true_pose[:2])) <= radius]
-    pairs = [] if r.social_plan.group_pairs is None else np.asarray(r.social_plan.group_pairs).tolist()
-    return {"t": round(r.t, 2), "robot": r.true_pose[:2].round(2).tolist(), "source": r.social_plan.source,
+    pairs = [] if r.plan.group_pairs is None else np.asarray(r.plan.group_pairs).tolist()
+    return {"t": round(r.t, 2), "robot": r.true_pose[:2].round(2).tolist(), "source": r.plan.source,
             "tracks": [{"id": t.id, "position": t.position.round(2).tolist(), "velocity": t.velocity.round(2).tolist(),
                         "history_valid": t.history_valid} for t in near],
             "pairs": [p for p in pairs if {p[0], p[1]} <= {t.id for t in near}]}
@@ -71,8 +71,8 @@ def main() -> None:
     intrusions = 0
 
     def on_step(r: StepRecord) -> None:
-        if args.start <= r.t <= args.end and r.social_plan is not None and (not seen or seen[-1] is not r.social_plan):
-            seen[:] = [r.social_plan]
+        if args.start <= r.t <= args.end and r.plan is not None and (not seen or seen[-1] is not r.plan):
+            seen[:] = [r.plan]
             rows.append(plan_row(r, args.radius))
 
     scored = 0  # rows of the episodes before this one, already scored

@@ -31,7 +31,7 @@ def step_row(r: StepRecord) -> dict:
     x, y, yaw = (float(a) for a in r.true_pose)
     row = {"t": round(r.t, 2), "robot": [round(x, 2), round(y, 2)], "heading": round(math.degrees(yaw), 1),
            "v": round(r.command.v, 2), "omega": round(r.command.omega, 2), "way": None, "off": None,
-           "source": r.social_plan.source if r.social_plan is not None else None, "nearest": None}
+           "source": r.plan.source if r.plan is not None else None, "nearest": None}
     if r.local_path is not None and len(r.local_path):
         dx, dy = r.local_path[-1] - r.true_pose[:2]
         way = math.atan2(dy, dx)

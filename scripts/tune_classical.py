@@ -18,7 +18,7 @@ from functools import partial
 
 import numpy as np
 
-import groupnav.nav.loop as loop
+import groupnav.nav.planners as planners
 from groupnav.cli import seed_arg
 from groupnav.nav.experiments import run_experiment
 from groupnav.planning.classical import (CONTROLLERS, OrcaConfig, OrcaController, SocialForceController,
@@ -47,7 +47,7 @@ def main() -> None:
     for combo in itertools.product(*values):
         name = f"{args.robot}-tuning"
         CONTROLLERS[name] = partial(cls, config=replace(config_cls(), **dict(zip(keys, combo))))
-        loop.PLANNERS[name] = loop.PlannerSpec(controller=name)
+        planners.PLANNERS[name] = planners.Planner(planners.classical(name), None)
         figures = [run_experiment(s, name, args.episodes, args.seed, progress=False)["metrics"] for s in scenarios]
         means = [np.mean([f[k]["mean"] for f in figures if f[k]["mean"] is not None]) for k in SHOWN]
         print(" ".join(f"{v:g}" for v in combo) + " " + " ".join(f"{m:.3f}" for m in means), flush=True)

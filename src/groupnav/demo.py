@@ -18,7 +18,8 @@ from pathlib import Path
 
 from groupnav.cli import seed_arg
 from groupnav.integrations.foxglove import McapRecorder
-from groupnav.nav.loop import NavConfig, parse_planners, run_episode
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.nav.planners import parse_planners
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.scenario import load_scenario
 from groupnav.viz.episode import animate, mp4_available, plot_trajectories

@@ -45,7 +45,7 @@ def test_episode_round_trip(tmp_path):
     summary, messages = read(path)
     steps = len(records)
     counts = {c.topic: summary.statistics.channel_message_counts[i] for i, c in summary.channels.items()}
-    plans = len({id(r.social_plan) for r in records if r.social_plan is not None})
+    plans = len({id(r.plan) for r in records if r.plan is not None})
     assert counts == {"/map": 1, **{f"/{t}": steps for t in STEP_TOPICS}, "/predictions": plans}
     assert {s.name for s in summary.schemas.values()} == {
         "foxglove.LaserScan", "foxglove.FrameTransform", "foxglove.PoseInFrame", "foxglove.SceneUpdate",
@@ -60,8 +60,8 @@ def test_episode_round_trip(tmp_path):
     _, _, state = messages["/state"][k]
     assert state["pose"] == pytest.approx(list(rec.pose)) and state["waypoint"] == pytest.approx(list(rec.waypoint))
     assert [t["id"] for t in state["tracks"]] == [t.id for t in rec.tracks] and rec.tracks
-    assert state["plan_source"] == rec.social_plan.source and state["speed_limit"] == rec.social_plan.speed_limit
-    assert state["followed"] == ([] if rec.social_plan.followed_ids is None else list(rec.social_plan.followed_ids))
+    assert state["plan_source"] == rec.plan.source and state["speed_limit"] == rec.plan.speed_limit
+    assert state["followed"] == ([] if rec.plan.followed_ids is None else list(rec.plan.followed_ids))
     groups = [t["group"] for t in state["tracks"]]
     assert max(groups) >= 0  # the oracle's groups colour the tracks
     _, _, tracks = messages["/tracks"][k]
@@ -70,7 +70,7 @@ def test_episode_round_trip(tmp_path):
     same = [t["id"] for t in state["tracks"] if t["group"] == groups[0]]
     assert len({colours[f"track {i}"] for i in same}) == 1
     _, _, predictions = messages["/predictions"][-1]
-    assert len(predictions["entities"][0]["lines"]) == len(rec.social_plan.scene_paths)
+    assert len(predictions["entities"][0]["lines"]) == len(rec.plan.scene_paths)
     _, _, walls = messages["/map"][0]
     assert len(walls["entities"][0]["lines"][0]["points"]) == 2 * len(scenario.segments())
 

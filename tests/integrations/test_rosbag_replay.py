@@ -12,7 +12,7 @@ import pytest
 from groupnav.cli import main
 from groupnav.errors import GroupnavError
 from groupnav.integrations.rosbag import LASER_SCAN, ODOMETRY, read_map
-from groupnav.sim.robot import Command
+from groupnav.core.motion import Command
 from groupnav.sim.scenario import load_scenario
 from groupnav.sim.world import World
 

@@ -9,7 +9,9 @@ import pytest
 from groupnav.cli import main
 from groupnav.errors import GroupnavError
 from groupnav.nav.experiments import SUMMARY_KEYS, run_experiment
-from groupnav.nav.loop import NavConfig, group_rows, people_in_robot_frame, planner_local_config, run_episode
+from groupnav.core.pose import Pose2D
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.nav.planners import group_rows, obstacle_points, people_in_robot_frame, planner_local_config
 from groupnav.perception.types import Track
 from groupnav.planning.local import LocalPlanner
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, load_scenario
@@ -103,7 +105,7 @@ def test_step_hook_sees_every_step_and_the_social_plan():
     result = run_episode(short(seconds=2.0), 0, NavConfig(planner="oracle-group-navigan", counterfactual=False),
                          on_step=seen.append)
     assert len(seen) == len(result.waypoints) - (1 if result.metrics["success"] else 0)
-    planned = [r.social_plan for r in seen if r.social_plan is not None and r.social_plan.source == "predictor"]
+    planned = [r.plan for r in seen if r.plan is not None and r.plan.source == "predictor"]
     assert planned and planned[-1].scene_paths.shape[0] == planned[-1].same_group.shape[0]
 
 
@@ -248,7 +250,7 @@ def test_planners_drive_their_own_local_planner_unless_told():
 def test_least_force_waypoints_come_from_the_space_time_search():
     seen = []
     result = run_episode(short(seconds=4.0), 2, NavConfig(planner="least-force"),
-                         on_step=lambda r: seen.append(r.social_plan))
+                         on_step=lambda r: seen.append(r.plan))
     plans = [p for p in seen if p is not None]
     assert len(plans) == len(seen) and {p.source for p in plans} == {"least-force"}
     assert all(p.speed_limit is not None and 0.0 <= p.speed_limit <= 1.0 + 1e-9 for p in plans)
@@ -257,10 +259,10 @@ def test_least_force_waypoints_come_from_the_space_time_search():
 
 def test_people_in_robot_frame():
     track = Track(3, 0.0, np.array([2.0, 1.0]), np.array([1.0, 0.0]), np.eye(2), np.zeros((8, 2)), 8, 3.2, 0)
-    pos, vel = people_in_robot_frame([track], np.array([1.0, 1.0, np.pi / 2]))  # facing +y
+    pos, vel = people_in_robot_frame([track], Pose2D(1.0, 1.0, np.pi / 2))  # facing +y
     np.testing.assert_allclose(pos, [[0.0, -1.0]], atol=1e-12)  # on its right
     np.testing.assert_allclose(vel, [[0.0, -1.0]], atol=1e-12)  # walking to its right
-    assert people_in_robot_frame([], np.zeros(3))[0].shape == (0, 2)
+    assert people_in_robot_frame([], Pose2D(0.0, 0.0, 0.0))[0].shape == (0, 2)
 
 
 def test_group_pairs_become_rows_of_the_tracks_still_tracked():
@@ -296,7 +298,6 @@ def test_unknown_or_missing_backend_is_a_clear_error():
 def test_virtual_obstacles_join_the_scan_except_where_the_robot_stands():
     import numpy as np
 
-    from groupnav.nav.loop import obstacle_points
     from groupnav.perception.types import Scan
     from groupnav.planning.local import LocalPlanner
     from groupnav.planning.social import Waypoint
@@ -304,9 +305,9 @@ def test_virtual_obstacles_join_the_scan_except_where_the_robot_stands():
     pose = np.array([1.0, 2.0, np.pi / 2])  # facing +y: a map point 2 m up is 2 m ahead
     scan = Scan(0.0, np.array([0.0]), np.array([3.0]), pose, 10.0)
     plan = Waypoint(np.zeros(2), "predictor", obstacles=np.array([[1.0, 4.0], [1.2, 2.1]]))
-    points = obstacle_points(scan, plan, pose, LocalPlanner())
+    points = obstacle_points(scan, plan, Pose2D.of(pose), LocalPlanner())
     np.testing.assert_allclose(points, [[3.0, 0.0], [2.0, 0.0]], atol=1e-9)  # the point at the robot dropped
-    np.testing.assert_allclose(obstacle_points(scan, None, pose, LocalPlanner()), [[3.0, 0.0]], atol=1e-9)
+    np.testing.assert_allclose(obstacle_points(scan, None, Pose2D.of(pose), LocalPlanner()), [[3.0, 0.0]], atol=1e-9)
 
 
 def test_virtual_obstacles_reach_the_local_planner_when_switched_on():
@@ -315,7 +316,7 @@ def test_virtual_obstacles_reach_the_local_planner_when_switched_on():
     seen = []
     config = NavConfig(planner="group-navigan", counterfactual=False,
                        social=SocialPlannerConfig(predicted_obstacles=True, group_space_obstacles=True))
-    run_episode(short("counterflow", seconds=8.0), 0, config, on_step=lambda r: seen.append(r.social_plan))
+    run_episode(short("counterflow", seconds=8.0), 0, config, on_step=lambda r: seen.append(r.plan))
     planned = [p for p in seen if p is not None and p.source != "goal"]
     assert planned and all(p.obstacles is not None for p in planned)
     assert any(len(p.obstacles) for p in planned)

@@ -15,7 +15,8 @@ from groupnav.planning.classical.common import DriveConfig, SceneConfig
 from groupnav.planning.classical.orca import OrcaConfig, agent_halfplanes, solve
 from groupnav.planning.classical.social_force import SocialForceRobotConfig
 from groupnav.sim.lidar import Lidar, LidarConfig
-from groupnav.sim.robot import Robot, RobotLimits
+from groupnav.core.motion import RobotLimits
+from groupnav.sim.robot import Robot
 from groupnav.sim.scenario import load_scenario
 
 ROBOTS = ["orca", "social-force"]

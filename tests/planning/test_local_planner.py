@@ -206,7 +206,7 @@ def test_clearance_fallback_steps_out_of_the_way_of_a_group_walking_at_the_robot
     def scan(t):
         return np.vstack([body(p) for p in people(t)[0]])
 
-    from groupnav.nav.loop import TIME_AWARE_LOCAL  # the robot's planner, its fallback varied
+    from groupnav.planning.local import TIME_AWARE as TIME_AWARE_LOCAL  # the robot's planner, its fallback varied
 
     nearest = {}
     for fallback in ("latest-conflict", "clearance"):
@@ -306,7 +306,7 @@ def test_approach_distance_drives_on_behind_a_walker_coming_at_the_robot_instead
     # (after 2.6 s). The planner stops to let him pass; with approach_distance = 1 m the robot
     # drives on, turned right, behind him. Someone whose way keeps 1.6 m off it (he crosses
     # 1.6 m ahead) leaves it free to stop there as before.
-    from groupnav.nav.loop import TIME_AWARE_LOCAL
+    from groupnav.planning.local import TIME_AWARE as TIME_AWARE_LOCAL
 
     def plan(person, velocity, distance):
         planner = LocalPlanner(replace(TIME_AWARE_LOCAL, approach_distance=distance))
@@ -393,7 +393,7 @@ def test_the_robot_overtakes_a_slow_walker_only_once_held_back_for_a_while():
 
 def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(monkeypatch):
     from groupnav import kernels
-    from groupnav.nav.loop import TIME_AWARE_LOCAL
+    from groupnav.planning.local import TIME_AWARE as TIME_AWARE_LOCAL
 
     if not kernels.AVAILABLE:
         pytest.skip("numba not installed (pip install groupnav[fast])")

@@ -7,7 +7,7 @@ import pytest
 
 from groupnav.perception.types import point_segment_distance
 from groupnav.sim.crowd import SocialForceParams, interaction_terms
-from groupnav.sim.robot import Command
+from groupnav.core.motion import Command
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, SpeedDist
 from groupnav.sim.world import World
 

@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from groupnav.sim.robot import Command, Robot, RobotLimits, drive_to_goal
+from groupnav.core.motion import Command, RobotLimits
+from groupnav.sim.robot import Robot, drive_to_goal
 
 
 def test_limits_clip_speed_acceleration_and_yaw_rate():

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.planning.local import build_library
-from groupnav.sim.robot import Command
+from groupnav.core.motion import Command
 from groupnav.sim.scenario import load_scenario
 from groupnav.sim.world import World
 

@@ -16,7 +16,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from groupnav.perception import Perception
-from groupnav.sim.robot import Command, drive_to_goal
+from groupnav.core.motion import Command
+from groupnav.sim.robot import drive_to_goal
 from groupnav.sim.scenario import load_scenario, random_scenario
 from groupnav.sim.world import World
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from groupnav import __version__
 from groupnav.errors import GroupnavError
-from groupnav.integrations import plan_groups, require
+from groupnav.integrations import require
 from groupnav.nav.loop import StepRecord
 
 # ------------------------------------------------------------------ JSON schemas (only the fields we write)
@@ -214,7 +214,7 @@ class McapRecorder:
         for topic, pose in (("pose", record.pose), ("true_pose", record.true_pose)):
             self._write(f"{prefix}/{topic}", "foxglove.PoseInFrame", t,
                         {"timestamp": _time(t), "frame_id": MAP_FRAME, "pose": _pose(*pose)})
-        groups = plan_groups(record.social_plan)
+        groups = record.output.groups
         self._write(f"{prefix}/tracks", "foxglove.SceneUpdate", t, _scene(t, [
             _entity(t, f"track {tr.id}",
                     spheres=[_shape(tr.position[0], tr.position[1], 0.5, _group_color(groups.get(tr.id)), 0.8)],
@@ -232,10 +232,10 @@ class McapRecorder:
         self._write(f"{prefix}/state", "groupnav.StepState", t, {
             "t": t, "pose": [x, y, yaw], "true_pose": _numbers(record.true_pose),
             "goal": _numbers(record.goal), "waypoint": _numbers(record.waypoint),
-            "plan_source": "none" if record.social_plan is None else record.social_plan.source,
-            "speed_limit": None if record.social_plan is None else record.social_plan.speed_limit,
-            "followed": [] if record.social_plan is None or record.social_plan.followed_ids is None
-            else [int(i) for i in record.social_plan.followed_ids],
+            "plan_source": "none" if record.plan is None else record.plan.source,
+            "speed_limit": None if record.plan is None else record.plan.speed_limit,
+            "followed": [] if record.plan is None or record.plan.followed_ids is None
+            else [int(i) for i in record.plan.followed_ids],
             "command": {"v": float(record.command.v), "omega": float(record.command.omega)},
             "tracks": [{"id": tr.id, "x": float(tr.position[0]), "y": float(tr.position[1]),
                         "vx": float(tr.velocity[0]), "vy": float(tr.velocity[1]), "group": groups.get(tr.id, -1)}
@@ -243,7 +243,7 @@ class McapRecorder:
 
     def _record_prediction(self, record: StepRecord, prefix: str, groups: dict[int, int]) -> None:
         """The predicted paths, once per social plan (the plan object changes at 2.5 Hz)."""
-        plan = record.social_plan
+        plan = record.plan
         if plan is None or self._last_plan.get(prefix) is plan:
             return
         self._last_plan[prefix] = plan

@@ -18,9 +18,9 @@ import numpy as np
 
 from groupnav.errors import check_ranges
 from groupnav.integrations import require
-from groupnav.perception.pipeline import Perception
+from groupnav.nav.stack import NavigationStack
 from groupnav.perception.types import Track
-from groupnav.sim.robot import Command
+from groupnav.core.motion import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
 
@@ -87,13 +87,13 @@ class CrowdNavEnv(gym.Env):
         self.action_space = spaces.Box(np.array([0.0, -lim.max_yaw_rate], np.float32),
                                        np.array([lim.max_speed, lim.max_yaw_rate], np.float32), dtype=np.float32)
         self.world: World | None = None
-        self.perception: Perception | None = None
+        self.stack: NavigationStack | None = None  # its perception makes the observations
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
         super().reset(seed=seed)
         world_seed = seed if seed is not None else int(self.np_random.integers(2**31))
         self.world = World(self.scenario, seed=world_seed)
-        self.perception = Perception(self._prior_map)
+        self.stack = NavigationStack(self._prior_map, self.world.robot.limits, self.world.dt)
         return self._observe(), {"seed": world_seed, "t": 0.0}
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
@@ -128,7 +128,7 @@ class CrowdNavEnv(gym.Env):
     def _observe(self) -> dict:
         world = self.world
         scan = world.scan()
-        tracks = self.perception.step(scan)
+        tracks = self.stack.perceive(scan)
         pose = scan.pose  # the estimate, as the navigation stack sees it
         c, s = math.cos(pose[2]), math.sin(pose[2])
         to_robot = np.array([[c, -s], [s, c]])  # row vectors @ this: map frame → robot frame

@@ -23,11 +23,12 @@ import numpy as np
 import torch
 
 from groupnav.errors import DataFormatError, GroupnavError
-from groupnav.integrations import plan_groups, require
-from groupnav.perception.pipeline import Perception
+from groupnav.core.motion import RobotLimits
+from groupnav.integrations import require
+from groupnav.nav.planners import StackConfig
+from groupnav.nav.stack import NavigationStack
 from groupnav.perception.types import PriorMap, Scan
-from groupnav.planning.social import RobotHistory, SocialPlanner, SocialPlannerConfig
-from groupnav.predict.base import Predictor
+from groupnav.planning.social import SocialPlannerConfig
 from groupnav.predict.registry import build_predictor
 from groupnav.sim.scenario import load_scenario
 
@@ -141,37 +142,34 @@ class ReplayResult:
 
 
 def replay_scans(scans: Iterable[Scan], prior_map: PriorMap, goal: np.ndarray, predictor: str = "group-navigan",
-                 split: str = "univ", seed: int = 0, config: SocialPlannerConfig = SocialPlannerConfig()) -> ReplayResult:
-    """Perception on every scan and the social planner every ``config.period`` seconds of scan
-    time, as in the navigation loop (the robot's history from the scans' poses). Torch runs
-    on one thread meanwhile, as in the loop: the per-plan tensors are small and threads only
-    make them wait on a busy machine."""
+                 split: str = "univ", seed: int = 0, config: SocialPlannerConfig | None = None,
+                 dt: float = 0.1) -> ReplayResult:
+    """The navigation stack of the ``group-navigan`` planner, on ``predictor``, on every scan
+    in stamp order (the robot's history from the scans' poses), as in the navigation loop;
+    ``dt`` (s) is the scan period the local planner's follower assumes. Torch runs on one
+    thread meanwhile, as in the loop: the per-plan tensors are small and threads only make
+    them wait on a busy machine."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        return _replay(scans, prior_map, np.asarray(goal, float), build_predictor(predictor, split), seed, config)
+        stack = NavigationStack(prior_map, RobotLimits(), dt, StackConfig("group-navigan", split, social=config),
+                                seed, build_predictor(predictor, split))
+        return _replay(scans, stack, np.asarray(goal, float))
     finally:
         torch.set_num_threads(threads)
 
 
-def _replay(scans: Iterable[Scan], prior_map: PriorMap, goal: np.ndarray, predictor: Predictor, seed: int,
-            config: SocialPlannerConfig) -> ReplayResult:
-    perception = Perception(prior_map)
-    planner = SocialPlanner(predictor, config, seed=seed)
-    history = RobotHistory()
+def _replay(scans: Iterable[Scan], stack: NavigationStack, goal: np.ndarray) -> ReplayResult:
     result = ReplayResult()
-    groups, next_plan = {}, -math.inf
-    cost = {"perception": 0.0, "social": 0.0}
+    groups: dict[int, int] = {}
+    last_plan = None
+    cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
     n_scans, stamps, ids, counts = 0, [], set(), []
     for scan in scans:
-        t0 = time.perf_counter()
-        tracks = perception.step(scan)
-        t1 = time.perf_counter()
-        history.add(scan.stamp, scan.pose[:2])
-        if scan.stamp >= next_plan:
-            plan = planner.plan(scan.stamp, history.samples(scan.stamp), tracks, goal)
-            next_plan = scan.stamp + config.period - 1e-6  # from this scan: recorded stamps jitter
-            groups = plan_groups(plan)
+        out = stack.step(scan, (0.0, 0.0), goal)  # odometry: only the classical robots read it
+        plan = out.plan
+        if plan is not None and plan is not last_plan:
+            last_plan, groups = plan, out.groups
             members: dict[int, list[int]] = {}
             for track_id, g in groups.items():
                 members.setdefault(g, []).append(track_id)
@@ -179,13 +177,14 @@ def _replay(scans: Iterable[Scan], prior_map: PriorMap, goal: np.ndarray, predic
                 "stamp": scan.stamp, "robot": scan.pose.tolist(), "waypoint": plan.position.tolist(),
                 "source": plan.source,
                 "predicted_path": None if plan.predicted_path is None else plan.predicted_path.tolist(),
-                "groups": [sorted(m) for _, m in sorted(members.items())]})
-        cost["perception"] += t1 - t0
-        cost["social"] += time.perf_counter() - t1
+                "groups": [sorted(m) for _, m in sorted(members.items())],
+                "command": {"v": out.command.v, "omega": out.command.omega}})
+        for k, v in out.timings.items():
+            cost[k] += v
         result.tracks += [(scan.stamp, tr.id, *tr.position.tolist(), *tr.velocity.tolist(), groups.get(tr.id, -1))
-                          for tr in tracks]
-        ids.update(tr.id for tr in tracks)
-        counts.append(len(tracks))
+                          for tr in out.tracks]
+        ids.update(tr.id for tr in out.tracks)
+        counts.append(len(out.tracks))
         stamps.append(scan.stamp)
         n_scans += 1
     if n_scans == 0:
@@ -201,6 +200,7 @@ def _replay(scans: Iterable[Scan], prior_map: PriorMap, goal: np.ndarray, predic
         "max_groups": max(len(p["groups"]) for p in result.plans),
         "perception_ms_per_scan": 1e3 * cost["perception"] / n_scans,
         "social_ms_per_plan": 1e3 * cost["social"] / len(result.plans),
+        "local_ms_per_scan": 1e3 * cost["local"] / n_scans,
     }
     return result
 

@@ -11,7 +11,8 @@ from groupnav.cli import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
-from groupnav.nav.loop import PLANNERS, NavConfig, parse_planners, planner_local_config, run_episode
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.nav.planners import PLANNERS, parse_planners, with_overrides
 from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.perception.detector import DetectorConfig
 from groupnav.planning.local import LocalPlannerConfig
@@ -41,12 +42,9 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
     for key, value in parse_overrides(args.set, known, form).items():
         prefix, _, name = key.partition(".")
         values[prefix][name] = value
-    if values["local"] and PLANNERS[args.planner].controller is not None:
+    if values["local"] and PLANNERS[args.planner].local is None:
         raise GroupnavError(f"--set local.*: planner {args.planner!r} commands velocities itself, with no local planner")
-    local = replace(planner_local_config(args.planner), **values["local"]) if values["local"] else None
-    return NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint,
-                     social=SocialPlannerConfig(**values["social"]), spacetime=SpaceTimeConfig(**values["spacetime"]),
-                     local=local, detector=DetectorConfig(**values["detector"]))
+    return with_overrides(NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint), values)
 
 
 def _check_counts(args: argparse.Namespace) -> None:

@@ -15,7 +15,9 @@ from tqdm import tqdm
 
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import mean_ci95
-from groupnav.nav.loop import PLANNERS, NavConfig, planner_local_config, planner_spec, run_episode
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.nav.planners import planner as planner_entry
+from groupnav.nav.planners import planner_local_config, planner_social_config
 from groupnav.predict.registry import build_predictor, shipped_weights
 from groupnav.sim.scenario import Scenario
 
@@ -107,9 +109,10 @@ def fingerprint(scenario: Scenario, config: NavConfig) -> str:
     the navigation configuration (what differs from the defaults), the planner's own local
     planner filled in, and the bytes of the predictor's weights (shipped or given) where it
     has any. Two runs with the same fingerprint differ only if the code does (`code_digest`)."""
-    local = config.local or planner_local_config(config.planner)
-    parts = {"scenario": asdict(scenario), "nav": _changed(replace(config, local=local))}
-    predictor = PLANNERS[config.planner].predictor
+    filled = replace(config, local=config.local or planner_local_config(config.planner),
+                     social=config.social or planner_social_config(config.planner))
+    parts = {"scenario": asdict(scenario), "nav": _changed(filled)}
+    predictor = planner_entry(config.planner).predictor
     if predictor is not None:
         weights = Path(config.predictor_checkpoint or shipped_weights(predictor, config.predictor_split))
         if weights.is_file():  # the baselines have none; a missing checkpoint fails the run itself
@@ -123,7 +126,7 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
     """``workers`` episodes at a time on the joblib ``backend`` (``workers`` -1: all cores,
     or all of a Ray cluster's)."""
     config = replace(config or NavConfig(), planner=planner)
-    predictor = planner_spec(planner).predictor
+    predictor = planner_entry(planner).predictor
     if predictor is not None:  # a missing or unreadable checkpoint is refused once, not failed in every episode
         build_predictor(predictor, config.predictor_split, config.predictor_checkpoint)
     if out is not None:  # before the sweep: a folder that cannot be made fails now, not after it

@@ -126,6 +126,18 @@ class Waypoint:
     followed_ids: np.ndarray | None = None  # track ids of the group followed
     group_pairs: np.ndarray | None = None  # (P, 2) track ids of pedestrians in one group (None: groups not computed)
 
+    def groups(self) -> dict[int, int]:
+        """Group label (0, 1, …) by track id of each track this plan put in a group with
+        someone else, from its I_ij; tracks alone, or not in the plan, are left out."""
+        if self.same_group is None or self.track_ids is None:
+            return {}
+        flags = np.asarray(self.same_group, bool)[1:, 1:]  # row 0 is the robot
+        _, labels = connected_components(flags, directed=False)
+        size = np.bincount(labels)
+        grouped = size[labels] >= 2
+        _, dense = np.unique(labels[grouped], return_inverse=True)
+        return {int(i): int(g) for i, g in zip(np.asarray(self.track_ids)[grouped], dense)}
+
 
 class RobotHistory:
     """The robot's own positions sampled every 0.4 s, like a track's history."""

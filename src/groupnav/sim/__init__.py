@@ -6,7 +6,8 @@ The navigation loop uses :class:`World` (``step(Command)``, ``scan()``,
 
 from groupnav.sim.crowd import Crowd, SocialForceParams
 from groupnav.sim.lidar import Lidar, LidarConfig
-from groupnav.sim.robot import Command, Robot, RobotLimits, drive_to_goal
+from groupnav.core.motion import Command, RobotLimits
+from groupnav.sim.robot import Robot, drive_to_goal
 from groupnav.sim.scenario import (
     GroupSpec,
     RobotSpec,

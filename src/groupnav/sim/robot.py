@@ -3,27 +3,10 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-
-@dataclass(frozen=True)
-class Command:
-    """A velocity command: forward speed ``v`` (m/s) and yaw rate ``omega`` (rad/s)."""
-
-    v: float
-    omega: float
-
-
-@dataclass(frozen=True)
-class RobotLimits:
-    """Defaults are the issue's: 1.0 m/s, 90°/s, 1.0 m/s², radius 0.3 m; no reversing."""
-
-    max_speed: float = 1.0
-    max_yaw_rate: float = math.radians(90.0)
-    max_accel: float = 1.0
-    radius: float = 0.3
+from groupnav.core.motion import Command, RobotLimits
 
 
 class Robot:

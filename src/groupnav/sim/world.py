@@ -16,7 +16,8 @@ from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan
 from groupnav.sim.crowd import Agents, Crowd, SocialForceParams
 from groupnav.sim.lidar import Lidar, LidarConfig, add_noise, body_circles
-from groupnav.sim.robot import Command, Robot, RobotLimits
+from groupnav.core.motion import Command, RobotLimits
+from groupnav.sim.robot import Robot
 from groupnav.sim.scenario import Scenario, place
 
 

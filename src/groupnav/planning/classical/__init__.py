@@ -15,7 +15,7 @@ import numpy as np
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.classical.orca import OrcaConfig, OrcaController
 from groupnav.planning.classical.social_force import SocialForceController, SocialForceRobotConfig
-from groupnav.sim.robot import Command, RobotLimits
+from groupnav.core.motion import Command, RobotLimits
 
 
 class Controller(Protocol):

@@ -16,7 +16,7 @@ import numpy as np
 from groupnav.errors import check_ranges
 from groupnav.perception.detector import DetectorConfig, foreground_points
 from groupnav.perception.types import PriorMap, Scan, Track
-from groupnav.sim.robot import Command, RobotLimits
+from groupnav.core.motion import Command, RobotLimits
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.classical.common import (DriveConfig, Scene, SceneConfig, goal_velocity, perceive,
                                                 unicycle_command)
-from groupnav.sim.robot import Command, RobotLimits
+from groupnav.core.motion import Command, RobotLimits
 
 _EPS = 1e-9
 

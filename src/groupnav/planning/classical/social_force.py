@@ -34,7 +34,7 @@ from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.classical.common import (DriveConfig, Scene, SceneConfig, goal_velocity, perceive,
                                                 unicycle_command)
-from groupnav.sim.robot import Command, RobotLimits
+from groupnav.core.motion import Command, RobotLimits
 
 
 @dataclass(frozen=True)

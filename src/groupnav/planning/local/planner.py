@@ -24,7 +24,7 @@ from groupnav.data.windows import ragged_arange
 from groupnav.errors import GroupnavError, check_ranges
 from groupnav.planning.geometry import points_along
 from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_library
-from groupnav.sim.robot import Command
+from groupnav.core.motion import Command
 
 
 PEOPLE_FALLBACKS = ("creep", "latest-conflict", "clearance")
@@ -134,6 +134,16 @@ class LocalPlannerConfig:
                                 f"got {self.people_speeds}")
         if self.people_fallback not in PEOPLE_FALLBACKS:
             raise GroupnavError(f"people_fallback must be one of {', '.join(PEOPLE_FALLBACKS)}, got {self.people_fallback!r}")
+
+
+# The local planner of our planners (group-navigan and its ablations, direct-timed,
+# least-force): CMU's library and follower, plus time-aware blocking of walking people,
+# group space predicted 4 s ahead, the clearance fallback, a slower follower in turns, and
+# the overtaking of a slow walker going the robot's way after 2 s stuck behind him.
+TIME_AWARE = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="clearance",
+                                group_space=True, people_min_score=0.8, people_speeds=(1.0, 0.6, 0.3, 0.0),
+                                group_space_horizon=4.0, people_min_score_along_deg=45.0,
+                                people_min_score_along_after=2.0)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,92 @@
+"""The robot's navigation stack: a scan (stamped with the pose estimate) and the odometry in,
+a velocity command out. This is where the command comes from.
+
+Every scan (10 Hz on the paper's robot) goes through perception (prior-map subtraction,
+clustering, tracking); the tracks go to the planner, which owns its own cadence. A
+planner is one :class:`Controller`, built by name from :data:`groupnav.nav.planners.PLANNERS`:
+
+- a waypoint planner (the social planner on a predictor at 2.5 Hz, or the least-force
+  search) feeding the trajectory-library local planner every step, or the local planner
+  heading straight for the goal (``direct``);
+- a classical robot (social force, ORCA) that commands velocities itself.
+
+The simulator's loop (:mod:`groupnav.nav.loop`), the ROS bag replay and the Gymnasium
+environment all drive this one class; ``examples/robot_stack.py`` shows it on its own.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from groupnav.core.motion import Command, RobotLimits
+from groupnav.core.pose import Pose2D
+from groupnav.nav.planners import PLANNERS, Controller, Decision, StackConfig, View
+from groupnav.perception.pipeline import Perception
+from groupnav.perception.types import PriorMap, Scan, Track
+from groupnav.planning.social import Waypoint
+from groupnav.predict.base import Predictor
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Simulator ground truth standing in for perception, for the oracle ablations only."""
+
+    tracks: list[Track]
+    groups: np.ndarray  # one label per track (−1: alone)
+
+
+@dataclass(frozen=True)
+class StepOutput:
+    """What the stack saw and decided on one scan."""
+
+    command: Command
+    waypoint: np.ndarray  # (2,) map frame: where the robot heads (the goal itself without a waypoint planner)
+    tracks: list[Track]  # the confirmed tracks it planned with
+    plan: Waypoint | None  # the waypoint planner's latest plan (None: it has none yet, or none at all)
+    local_path: np.ndarray | None  # (P, 2) the local planner's chosen path, map frame (None: none)
+    timings: dict[str, float] = field(default_factory=dict)  # s this step in perception, social, local
+
+    @property
+    def groups(self) -> dict[int, int]:
+        """Group label (0, 1, …) by track id of the tracks the plan put in a group with
+        someone; tracks alone, or not in the plan, are left out."""
+        return {} if self.plan is None else self.plan.groups()
+
+
+class NavigationStack:
+    """Perception and one planner; :meth:`step` once per scan, in stamp order."""
+
+    def __init__(self, prior_map: PriorMap, limits: RobotLimits, dt: float, config: StackConfig = StackConfig(),
+                 seed: int = 0, predictor: Predictor | None = None) -> None:
+        """``dt`` (s) is the time one command is applied (the scan period); ``seed`` seeds the
+        planner's sampling; ``predictor`` replaces the one the config names (already loaded)."""
+        self.config = config
+        self.perception = Perception(prior_map, config.detector)
+        self.controller: Controller = PLANNERS[config.planner].build(config, prior_map, limits, dt, seed, predictor)
+        self.oracle = PLANNERS[config.planner].oracle
+
+    def perceive(self, scan: Scan) -> list[Track]:
+        """The confirmed tracks after ``scan`` (what :meth:`step` plans with, for callers that
+        choose the command themselves, such as a learning agent)."""
+        return self.perception.step(scan)
+
+    def step(self, scan: Scan, odometry: tuple[float, float], goal: np.ndarray,
+             truth: Truth | None = None) -> StepOutput:
+        """The command for the next ``dt`` s. ``odometry`` is the measured (v, ω); ``goal`` the
+        navigation goal, map frame; ``truth`` replaces the tracks and groups in the oracle
+        ablations (it is ignored by the other planners)."""
+        t0 = time.perf_counter()
+        tracks = self.perceive(scan)
+        groups = None
+        if self.oracle and truth is not None:
+            tracks, groups = truth.tracks, truth.groups
+        t1 = time.perf_counter()
+        goal = np.asarray(goal, float)
+        decision: Decision = self.controller.step(View(scan.stamp, scan, Pose2D.of(scan.pose), odometry, goal,
+                                                       tracks, groups))
+        t2 = time.perf_counter()
+        timings = {"perception": t1 - t0, "social": decision.planning_s, "local": t2 - t1 - decision.planning_s}
+        return StepOutput(decision.command, decision.waypoint, tracks, decision.plan, decision.local_path, timings)
