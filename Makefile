@@ -20,7 +20,7 @@ $(STAMP): $(PY) pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q "$(TORCH_SPEC)"
 	$(PY) -m pip install -q -e ".[dev]"
-	$(PY) -m groupnav.kernels  # compile the numba kernels once (cached on disk)
+	$(PY) -m groupnav.warmup  # compile the numba kernels once (cached on disk)
 	touch $(STAMP)
 
 install: $(STAMP)

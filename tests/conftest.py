@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from groupnav import kernels
+from groupnav.core import jit
 
 SKIP_MESSAGE = (
     "real data sets not found: set GROUPNAV_DATA to a folder with eth_ucy/ and groups/ "
@@ -49,9 +49,9 @@ def groups_dir(data_root: Path) -> Path:
 @pytest.fixture(params=["compiled", "numpy"])
 def kernel_path(request, monkeypatch):
     """Runs a test with the numba kernels of the fast paths and with the numpy operations
-    they replace (``groupnav.kernels``)."""
-    if request.param == "compiled" and not kernels.AVAILABLE:
+    they replace (``groupnav.core.jit``)."""
+    if request.param == "compiled" and not jit.AVAILABLE:
         pytest.skip("numba not installed (pip install groupnav[fast])")
     if request.param == "numpy":
-        monkeypatch.setattr(kernels, "AVAILABLE", False)
+        monkeypatch.setattr(jit, "AVAILABLE", False)
     return request.param

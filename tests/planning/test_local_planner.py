@@ -392,10 +392,10 @@ def test_the_robot_overtakes_a_slow_walker_only_once_held_back_for_a_while():
 
 
 def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(monkeypatch):
-    from groupnav import kernels
+    from groupnav.core import jit
     from groupnav.planning.local import TIME_AWARE as TIME_AWARE_LOCAL
 
-    if not kernels.AVAILABLE:
+    if not jit.AVAILABLE:
         pytest.skip("numba not installed (pip install groupnav[fast])")
     # eight walkers in two groups crossing the robot's way at random, some going its way
     # (the overtaking option's point mask), group space and both passes in play
@@ -411,7 +411,7 @@ def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(mo
     config = replace(TIME_AWARE_LOCAL, people_min_score_along_after=0.0)
     poses = {}
     for compiled in (True, False):
-        monkeypatch.setattr(kernels, "AVAILABLE", compiled)
+        monkeypatch.setattr(jit, "AVAILABLE", compiled)
         poses[compiled] = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=12, config=config,
                                 people=people, groups=np.array([[0, 1], [1, 2], [3, 4]]))
     assert np.hypot(*poses[True][-1, :2]) > 3.0  # it drove through them

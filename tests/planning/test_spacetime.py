@@ -83,9 +83,9 @@ def test_bad_settings_are_refused_by_name(bad):
 
 
 def test_the_compiled_layer_computes_the_numpy_one():
-    from groupnav import kernels
+    from groupnav.core import jit
 
-    if not kernels.AVAILABLE:
+    if not jit.AVAILABLE:
         pytest.skip("numba not installed (pip install groupnav[fast])")
     rng = np.random.default_rng(3)
     people_xy, people_v = rng.uniform([0, -3], [6, 3], (9, 2)), rng.normal(0, 0.8, (9, 2))

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
-from groupnav import kernels
+from groupnav.core import jit
 from groupnav.bench.groups import synthetic_scene
 from groupnav.groups.api import detect_groups, same_group_matrix
 from groupnav.predict.base import constant_velocity_goal
@@ -143,5 +143,5 @@ def run() -> dict:
     finally:
         torch.set_num_threads(threads)
     results["torch_threads_for_training"] = threads
-    results["fast_path_kernels"] = "numba" if kernels.AVAILABLE else "numpy (pip install groupnav[fast] for numba)"
+    results["fast_path_kernels"] = "numba" if jit.AVAILABLE else "numpy (pip install groupnav[fast] for numba)"
     return results

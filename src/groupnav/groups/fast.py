@@ -24,7 +24,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import expit
 
-from groupnav import kernels
+from groupnav.core import jit
+from groupnav.groups import kernels
 from groupnav.groups.api import DEFAULT_THRESHOLD, detect_groups, same_group_matrix
 from groupnav.groups.features import N_FEATURES, agent_velocities, time_major_features
 from groupnav.groups.model import PairClassifier, default_model
@@ -54,7 +55,7 @@ def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = 
     proba = np.zeros((p, p))
     if not len(rows):
         return proba
-    compiled = kernels.AVAILABLE and model.kernel == "rbf"
+    compiled = jit.AVAILABLE and model.kernel == "rbf"
     vel = agent_velocities(positions, np.ones((p, n_t), bool), config.dt)
     if compiled:
         feats = np.empty((len(rows), N_FEATURES))

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groupnav import kernels
+from groupnav.core import jit
+from groupnav.planning import kernels
 from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import PriorMap, Track
 from groupnav.planning.social import STEP, Waypoint
@@ -113,7 +114,7 @@ class SpaceTimePlanner:
         """``compiled``: each layer in ``kernels.spacetime_layer`` where numba is installed
         (False: numpy always, the same function)."""
         c = self.config = config
-        self.compiled = compiled and kernels.AVAILABLE
+        self.compiled = compiled and jit.AVAILABLE
         self.prior_map, self.robot_radius, self.params = prior_map, robot_radius, params
         self.layers = int(round(c.horizon / c.layer))
         reach = c.max_speed * c.layer / c.cell

@@ -36,7 +36,8 @@ import torch
 from scipy.special import expit
 from torch import nn
 
-from groupnav import kernels
+from groupnav.core import jit
+from groupnav.predict import kernels
 from groupnav.predict.navigan import MIN_HEADING_STEP, NaviGANGenerator
 from groupnav.predict.sgan import PoolNet, SGANGenerator, TrajectoryEncoder
 from groupnav.threads import one_blas_thread, relu_, sigmoid_, tanh
@@ -71,7 +72,7 @@ def _cell(gates: np.ndarray, c: np.ndarray | None, out: np.ndarray | None = None
     (h, R) updated in place (None: a zero state); ``h`` goes to ``out`` when given.
     Returns (h, c). One compiled call where numba is installed (``kernels.py``)."""
     hd = gates.shape[0] // 4
-    if kernels.AVAILABLE:
+    if jit.AVAILABLE:
         first = c is None
         if first:
             c = np.empty((hd, gates.shape[1]), np.float32)
@@ -140,7 +141,7 @@ class _Encoder:
             return np.repeat(self.h1, p, axis=1).T
         c = np.repeat(self.c1, p, axis=1)
         h = np.empty_like(c)
-        if kernels.AVAILABLE:
+        if jit.AVAILABLE:
             kernels.lstm_sequence(rel_t, self.w_x, self.b, self.k1, self.w_h, h, c)
             return h.T
         x = self.w_x @ rel_t[1:]  # input terms of steps 1 … T−1, (T − 1, n·4h, P)
@@ -204,7 +205,7 @@ class _Pool:
         p = len(h)
         per_j = np.dot(h, self.w_h)
         per_j += self.b
-        if kernels.AVAILABLE and weight is None:
+        if jit.AVAILABLE and weight is None:
             out = np.empty((p, len(self.b_out)), np.float32)
             kernels.pool_net(per_j, np.ascontiguousarray(pos), self.a, self.w_out_t, self.b_out, out)
             return out
@@ -360,7 +361,7 @@ class FastGenerator:
                                 np.tile(np.concatenate([rel_t[-1], context.T]), (1, k)), noise.T])
         hs = np.empty((t_pred, 1 + context.shape[1] + noise.shape[1], k * p), np.float32)
         hs[:, 0] = 1
-        if kernels.AVAILABLE:
+        if jit.AVAILABLE:
             kernels.sgan_decode(self.first_w, first, self.step_w, hs)
         else:
             h, c = _cell(np.dot(self.first_w, first), None, out=hs[0, 1:])
@@ -391,7 +392,7 @@ class FastGenerator:
         rel, to_goal = state[:2], state[2:4]
         intent_in, hidden = state[: 5 + hd], state[4:]  # hidden: [1, h_intent, h_force]
         out = np.empty((t_pred, 2, k * p), np.float32)
-        if kernels.AVAILABLE:
+        if jit.AVAILABLE:
             kernels.navigan_decode(self.intent_w, self.force_w, self.out_w, state, pos, goal, hd,
                                    c.mix == "attention", out)
             return out.reshape(t_pred, 2, k, p).transpose(2, 3, 0, 1)

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from groupnav import kernels
+from groupnav.core import jit
+from groupnav.planning import kernels
 from groupnav.data.windows import ragged_arange
 from groupnav.errors import GroupnavError, check_ranges
 from groupnav.planning.geometry import points_along
@@ -597,7 +598,7 @@ class _TimedScene:
         """(R, 343) counts of the timed contacts that block at ``caps[cap_index]`` and
         ``scale``, of the timed points where ``include`` (timed,) is True."""
         key, arc, point = self.contacts(scale)[1]
-        if not kernels.AVAILABLE:
+        if not jit.AVAILABLE:
             hit = self.hits(cap_index, scale, self.timed) & include[point]
             return np.bincount(key[hit], minlength=self.score.size).reshape(self.score.shape)
         lo, hi = self.planner._timed_window(self.covered[cap_index], self.crop, scale)

@@ -1,13 +1,13 @@
-"""The numba kernels' building blocks against numpy (skipped without the [fast] extra)."""
+"""The numba kernels of the one-scene predictor against numpy (skipped without the [fast] extra)."""
 
 import numpy as np
 import pytest
 from scipy.special import expit
 
-from groupnav import kernels
-from groupnav.groups.features import FeatureConfig, N_FEATURES, agent_velocities, time_major_features
+from groupnav.core import jit
+from groupnav.predict import kernels
 
-pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed (pip install groupnav[fast])")
+pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason="numba not installed (pip install groupnav[fast])")
 
 
 def test_sigmoid_is_float32_accurate_over_the_whole_range():
@@ -37,21 +37,6 @@ def test_lstm_cell_writes_only_its_rows():
     np.testing.assert_allclose(h[1 + d :], h_new, atol=1e-6)
     np.testing.assert_array_equal(c[:d], c_before[:d])
     assert np.all(h[: 1 + d] == 7.0)
-
-
-def test_pair_features_equal_the_numpy_features():
-    rng = np.random.default_rng(1)
-    positions = np.cumsum(rng.normal(0, 0.3, size=(9, 8, 2)), axis=1)
-    positions[2] = positions[2, :1]  # a standing walker: undefined heading
-    rows, cols = np.triu_indices(9, 1)
-    config = FeatureConfig()
-    vel = agent_velocities(positions, np.ones((9, 8), bool), config.dt)
-    pos_t, vel_t = positions.transpose(2, 1, 0), vel.transpose(2, 1, 0)
-    dx, dy = pos_t[:, :, cols] - pos_t[:, :, rows]
-    expected = time_major_features(dx, dy, *vel_t[:, :, rows], *vel_t[:, :, cols], np.ones(dx.shape, bool), config)
-    got = np.empty((len(rows), N_FEATURES))
-    kernels.pair_features(positions, vel, rows, cols, config.dt, config.heading_speed, got)
-    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
 
 def test_kernels_refuse_shapes_that_do_not_fit():
