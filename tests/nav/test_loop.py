@@ -211,17 +211,18 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     capsys.readouterr()
     assert main([*base, "--planner", "direct", "--checkpoint", "x.pt"]) == 2
     assert "uses no predictor" in capsys.readouterr().err
-    assert main([*base, "--planner", "direct-timed", "--set", "local.people_horizon=1.0"]) == 0
+    assert main([*base, "--planner", "direct-timed", "--set", "timed.people_horizon=1.0"]) == 0
     capsys.readouterr()
-    for planner, setting in (("direct-timed", "local.people_speeds=1.0,0.5"), ("least-force", "spacetime.horizon=1.0"),
+    for planner, setting in (("direct-timed", "timed.people_speeds=1.0,0.5"), ("least-force", "spacetime.horizon=1.0"),
                              ("direct-timed", "detector.body_radius=0.19")):
         assert main([*base, "--planner", planner, "--set", setting]) == 0
         assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
     for planner, setting, error in (
         ("cv", "social.warp=9", "social.goal_reach"),
         ("cv", "social.num_samples=many", "expected an int"),
-        ("direct", "local.warp=1", "local.people_horizon"),
-        ("direct-timed", "local.people_speeds=fast,slow", "comma-separated numbers"),
+        ("direct", "local.warp=1", "timed.people_horizon"),
+        ("direct", "timed.people_horizon=1.0", "no time-aware part"),
+        ("direct-timed", "timed.people_speeds=fast,slow", "comma-separated numbers"),
         ("orca", "local.range=3.0", "no local planner"),
         ("least-force", "spacetime.cell=0", "spacetime: horizon, layer, cell"),
         ("direct-timed", "detector.body_radius=-0.2", "detector.body_radius must be >= 0, got -0.2"),
@@ -235,9 +236,9 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
 
 
 def test_planners_drive_their_own_local_planner_unless_told():
-    assert not any(planner_local_config(p).predict_people for p in ("direct", "group-navigan-paper"))
+    assert not any(planner_local_config(p).time_aware is not None for p in ("direct", "group-navigan-paper"))
     # group-navigan and its ablations share one local planner, so they differ in one thing only
-    assert all(planner_local_config(p).predict_people
+    assert all(planner_local_config(p).time_aware is not None
                for p in ("direct-timed", "group-navigan", "oracle-group-navigan", "navigan", "sgan", "cv",
                          "least-force", "oracle-least-force"))
     scenario = short(seconds=2.0)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from groupnav.errors import GroupnavError
-from groupnav.planning.local import LocalPlan, LocalPlanner, LocalPlannerConfig, build_library
+from groupnav.planning.local import TIME_AWARE, LocalPlan, LocalPlanner, LocalPlannerConfig, TimeAwareConfig, build_library
 from groupnav.sim.robot import Robot
 
 
@@ -20,7 +20,7 @@ def wall(a, b, spacing=0.05):
 def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=None, config=LocalPlannerConfig(),
           people=None, groups=None):
     """Closed loop: world points → robot frame → plan → follow → unicycle. Returns the poses.
-    ``people(t)``: (positions, velocities) of walkers, world frame, for ``predict_people``;
+    ``people(t)``: (positions, velocities) of walkers, world frame, for time-aware blocking;
     ``groups`` (P, 2) pairs of them in one group."""
     planner = LocalPlanner(config)
     robot = Robot(*start)
@@ -119,7 +119,16 @@ def test_speed_limit_caps_the_follower():
     assert planner.follow(plan, np.array([5.0, 0.0]), 0.1, speed_limit=float("nan")).v < 0.4  # NaN: slows to stop
 
 
-TIMED = LocalPlannerConfig(predict_people=True)
+# time-aware blocking without our later choices: no stopping cap, no score test, the walkers'
+# 2 s for group space too
+BARE = TimeAwareConfig(people_speeds=(1.0, 0.6, 0.3), people_min_score=0.0, people_min_score_along_deg=0.0,
+                       people_min_score_along_after=0.0, group_space_horizon=2.0)
+TIMED = LocalPlannerConfig(time_aware=BARE)
+
+
+def timed(**fields) -> LocalPlannerConfig:
+    """The bare time-aware planner with some of its fields set."""
+    return LocalPlannerConfig(time_aware=replace(BARE, **fields))
 STRAIGHT = (0.0, 3)  # rotation (deg) and first-segment group of the straight path
 
 
@@ -157,7 +166,7 @@ def test_predicted_people_keep_more_room_from_a_walker_crossing_the_robots_way()
     gaps = {}
     for name, config in (("plain", LocalPlannerConfig()), ("timed", TIMED)):
         poses = drive(np.zeros((0, 2)), goal=(7.0, 0.0), moving=scan, seconds=30, config=config,
-                      people=people if config.predict_people else None)
+                      people=people if config.time_aware else None)
         assert np.hypot(*(poses[-1, :2] - [7, 0])) < 0.2
         times = np.arange(len(poses)) * 0.1
         gaps[name] = min(np.hypot(*(people(t)[0][0] - p[:2])) for t, p in zip(times, poses))
@@ -177,27 +186,11 @@ def test_heading_slow_range_keeps_speed_through_small_turns():
     assert speeds[0.5] == pytest.approx(0.6)  # here it slows to 1 − (0.3 − 0.1) / 0.5 of full speed
 
 
-def test_when_every_way_is_crossed_latest_conflict_waits_where_creeping_walks_on():
-    # A corridor 1.6 m wide and someone walking down it toward the robot: every path at
-    # every speed meets him. Creeping goes on at 0.3 m/s; stopping puts the meeting latest.
-    corridor = np.vstack([wall((-1, 0.8), (6, 0.8)), wall((-1, -0.8), (6, -0.8))])
-    person, velocity = np.array([[2.5, 0.0]]), np.array([[-1.0, 0.0]])
-    scan, goal = np.vstack([corridor, body(person[0])]), np.array([6.0, 0.0])
-    caps = {}
-    for fallback in ("creep", "latest-conflict"):
-        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_fallback=fallback))
-        planner.speed = 0.5
-        plan = planner.plan(scan, goal, (person, velocity))
-        assert plan.path is not None
-        caps[fallback] = plan.speed_cap
-    assert caps == {"creep": 0.3, "latest-conflict": 0.0}
-
-
 def test_clearance_fallback_steps_out_of_the_way_of_a_group_walking_at_the_robot():
     # Three abreast, 0.7 m apart, appear 3 m ahead and walk straight at the robot at 1.1 m/s,
-    # their middle 0.3 m to its left: soon every way at every cap meets one of them. Putting
-    # the meeting latest drives on into the nearest (centre distance 0.34 m); keeping the
-    # predicted distance passes the group 0.75 m from anyone.
+    # their middle 0.3 m to its left: soon every way at every cap meets one of them. Keeping
+    # the predicted distance passes the group 0.75 m from anyone (putting the meeting latest,
+    # the fallback before, drove on into the nearest: centre distance 0.34 m).
     offsets = np.array([[0.0, -0.7], [0.0, 0.0], [0.0, 0.7]])
 
     def people(t):
@@ -206,25 +199,14 @@ def test_clearance_fallback_steps_out_of_the_way_of_a_group_walking_at_the_robot
     def scan(t):
         return np.vstack([body(p) for p in people(t)[0]])
 
-    from groupnav.planning.local import TIME_AWARE as TIME_AWARE_LOCAL  # the robot's planner, its fallback varied
-
-    nearest = {}
-    for fallback in ("latest-conflict", "clearance"):
-        poses = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=20,
-                      config=replace(TIME_AWARE_LOCAL, people_fallback=fallback), people=people,
-                      groups=np.array([[0, 1], [1, 2], [0, 2]]))
-        assert np.hypot(*(poses[-1, :2] - [8, 0])) < 0.2
-        times = np.arange(len(poses)) * 0.1
-        nearest[fallback] = min(np.hypot(*(people(t)[0] - p[:2]).T).min() for t, p in zip(times, poses))
-    assert nearest["latest-conflict"] < 0.55 < 0.7 < nearest["clearance"]  # 0.55: the two radii
+    poses = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=20, config=TIME_AWARE, people=people,
+                  groups=np.array([[0, 1], [1, 2], [0, 2]]))
+    assert np.hypot(*(poses[-1, :2] - [8, 0])) < 0.2
+    times = np.arange(len(poses)) * 0.1
+    assert min(np.hypot(*(people(t)[0] - p[:2]).T).min() for t, p in zip(times, poses)) > 0.7
 
 
-def test_unknown_people_fallback_is_refused():
-    with pytest.raises(GroupnavError, match="people_fallback must be one of creep, latest-conflict, clearance"):
-        LocalPlannerConfig(people_fallback="wait")
-
-
-TIME_AWARE = LocalPlannerConfig(predict_people=True, people_fallback="latest-conflict", heading_slow_range=0.3)
+TIMED_TURNS = LocalPlannerConfig(heading_slow_range=0.3, time_aware=BARE)  # keeping speed through small turns
 
 
 @pytest.mark.parametrize("half_gap", [0.9, 1.1])
@@ -238,10 +220,9 @@ def test_group_space_keeps_the_robot_from_passing_between_two_walking_together(h
         return np.vstack([body(p) for p in people(t)[0]])
 
     between = {}
-    for group_space in (False, True):
-        config = replace(TIME_AWARE, group_space=group_space)
-        poses = drive(np.zeros((0, 2)), goal=(9.0, 0.0), moving=scan, seconds=30, config=config, people=people,
-                      groups=np.array([[0, 1]]))
+    for group_space in (False, True):  # without the pair, no group space
+        poses = drive(np.zeros((0, 2)), goal=(9.0, 0.0), moving=scan, seconds=30, config=TIMED_TURNS, people=people,
+                      groups=np.array([[0, 1]]) if group_space else None)
         assert np.hypot(*(poses[-1, :2] - [9, 0])) < 0.2
         times = np.arange(len(poses)) * 0.1
         walkers_x = np.array([people(t)[0][0, 0] for t in times])
@@ -251,7 +232,7 @@ def test_group_space_keeps_the_robot_from_passing_between_two_walking_together(h
 
 
 def test_group_space_pairs_must_name_rows_of_the_people():
-    planner = LocalPlanner(replace(TIME_AWARE, group_space=True))
+    planner = LocalPlanner(TIMED_TURNS)
     people = (np.array([[2.0, 0.5], [2.0, -0.5]]), np.zeros((2, 2)))
     with pytest.raises(GroupnavError, match="pairs of rows of the 2 people"):
         planner.plan(np.zeros((0, 2)), np.array([5.0, 0.0]), people, np.array([[0, 2]]))
@@ -264,7 +245,7 @@ def test_group_space_leaves_out_pairs_further_apart_than_the_max_gap():
     for half, walled in ((1.0, True), (1.5, False)):
         pos = np.array([[2.0, half], [2.0, -half]])
         scan = np.vstack([body(p) for p in pos])
-        plans = [LocalPlanner(replace(TIME_AWARE, group_space=True)).plan(scan, goal, (pos, np.zeros((2, 2))), pairs)
+        plans = [LocalPlanner(TIMED_TURNS).plan(scan, goal, (pos, np.zeros((2, 2))), pairs)
                  for pairs in (np.array([[0, 1]]), None)]
         assert ((plans[0].rotation_deg, plans[0].group) != (plans[1].rotation_deg, plans[1].group)) == walled
         assert plans[1].rotation_deg == 0 and plans[1].group == 3  # without group space: between them
@@ -276,7 +257,7 @@ def test_people_min_score_slows_behind_a_crossing_walker_instead_of_turning_his_
     person, velocity, goal = np.array([[2.0, -2.0]]), np.array([[0.0, 1.0]]), np.array([6.0, 0.0])
     plans = {}
     for min_score in (0.0, 0.8):
-        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=min_score))
+        planner = LocalPlanner(timed(people_min_score=min_score))
         planner.speed = 1.0
         plans[min_score] = planner.plan(body(person[0]), goal, (person, velocity))
     turned, kept = plans[0.0], plans[0.8]
@@ -291,7 +272,7 @@ def test_stopping_as_a_cap_waits_behind_a_walker_instead_of_turning_ahead_of_him
     person, velocity, goal = np.array([[1.6, -1.0]]), np.array([[0.0, 0.5]]), np.array([6.0, 0.0])
     plans = {}
     for speeds in ((1.0, 0.6, 0.3), (1.0, 0.6, 0.3, 0.0)):
-        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=0.8, people_speeds=speeds))
+        planner = LocalPlanner(timed(people_min_score=0.8, people_speeds=speeds))
         planner.speed = 0.8
         plans[len(speeds)] = planner.plan(body(person[0]), goal, (person, velocity))
     turned, waited = plans[3], plans[4]
@@ -300,28 +281,7 @@ def test_stopping_as_a_cap_waits_behind_a_walker_instead_of_turning_ahead_of_him
     assert planner.follow(waited, goal, 0.1).v < 0.8  # slowing to a stop
 
 
-def test_approach_distance_drives_on_behind_a_walker_coming_at_the_robot_instead_of_waiting():
-    # The robot's own planner (TIME_AWARE_LOCAL, which may stop). Someone 3 m ahead, 0.5 m to
-    # the right, walks at 1 m/s toward the robot and to its left: he will pass 0.89 m from it
-    # (after 2.6 s). The planner stops to let him pass; with approach_distance = 1 m the robot
-    # drives on, turned right, behind him. Someone whose way keeps 1.6 m off it (he crosses
-    # 1.6 m ahead) leaves it free to stop there as before.
-    from groupnav.planning.local import TIME_AWARE as TIME_AWARE_LOCAL
-
-    def plan(person, velocity, distance):
-        planner = LocalPlanner(replace(TIME_AWARE_LOCAL, approach_distance=distance))
-        planner.speed = 0.8
-        return planner.plan(body(person), np.array([6.0, 0.0]), (np.array([person]), np.array([velocity])))
-
-    waits, drives = (plan((3.0, -0.5), (-1.0, 0.5), distance) for distance in (0.0, 1.0))
-    assert waits.speed_cap == 0.0 and abs(waits.path[-1, 1]) < 0.2
-    assert drives.speed_cap == 1.0 and drives.path[-1, 1] < -0.3
-    far = [plan((1.6, -1.0), (0.0, 0.5), distance) for distance in (0.0, 1.0)]
-    assert [p.speed_cap for p in far] == [0.0, 0.0] and np.array_equal(far[0].path, far[1].path)
-
-
 @pytest.mark.parametrize("field, value, message", [
-    ("approach_distance", -1.0, r"local\.approach_distance must be >= 0, got -1\.0"),
     ("max_speed", -1.0, r"local\.max_speed must be > 0"),
     ("range", float("nan"), r"local\.range must be > 0, got nan"),
     ("scales", (1.0, 0.0), "scales must be > 0"),
@@ -334,8 +294,13 @@ def test_config_out_of_range_is_refused(field, value, message):
 
 @pytest.mark.parametrize("speeds", [(0.6, 1.0), (1.0, -0.3), ()])
 def test_people_speeds_must_fall_from_fastest_to_slowest(speeds):
-    with pytest.raises(GroupnavError, match="people_speeds must be speeds"):
-        LocalPlannerConfig(people_speeds=speeds)
+    with pytest.raises(GroupnavError, match="timed.people_speeds must be speeds"):
+        TimeAwareConfig(people_speeds=speeds)
+
+
+def test_time_aware_config_out_of_range_is_refused_by_its_set_name():
+    with pytest.raises(GroupnavError, match=r"timed\.people_radius must be > 0, got -0\.3"):
+        TimeAwareConfig(people_radius=-0.3)
 
 
 def test_a_longer_group_space_horizon_steps_aside_from_an_oncoming_group_sooner():
@@ -350,7 +315,7 @@ def test_a_longer_group_space_horizon_steps_aside_from_an_oncoming_group_sooner(
 
     apart = {}
     for horizon in (2.0, 4.0):
-        config = replace(TIME_AWARE, group_space=True, group_space_horizon=horizon)
+        config = replace(TIMED_TURNS, time_aware=replace(BARE, group_space_horizon=horizon))
         poses = drive(np.zeros((0, 2)), goal=(12.0, 0.0), moving=scan, seconds=30, config=config, people=people,
                       groups=np.array([[0, 1]]))
         assert np.hypot(*(poses[-1, :2] - [12, 0])) < 0.2
@@ -366,8 +331,7 @@ def test_people_min_score_along_deg_overtakes_a_slow_walker_going_the_robots_way
     person, velocity, goal = np.array([[1.5, 0.0]]), np.array([[0.4, 0.0]]), np.array([6.0, 0.0])
     plans = {}
     for along in (0.0, 45.0):
-        planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=0.8,
-                                                  people_min_score_along_deg=along))
+        planner = LocalPlanner(timed(people_min_score=0.8, people_min_score_along_deg=along))
         planner.speed = 1.0
         plans[along] = planner.plan(body(person[0]), goal, (person, velocity))
     behind, past = plans[0.0], plans[45.0]
@@ -379,21 +343,20 @@ def test_the_robot_overtakes_a_slow_walker_only_once_held_back_for_a_while():
     # As above, with people_min_score_along_after = 2 s: at full speed the walker going its
     # way still holds the robot back; after 2 s below people_slow_speed behind him it passes.
     person, velocity, goal = np.array([[1.5, 0.0]]), np.array([[0.4, 0.0]]), np.array([6.0, 0.0])
-    planner = LocalPlanner(LocalPlannerConfig(predict_people=True, people_min_score=0.8, people_min_score_along_deg=45.0,
-                                              people_min_score_along_after=2.0))
+    planner = LocalPlanner(timed(people_min_score=0.8, people_min_score_along_deg=45.0,
+                                 people_min_score_along_after=2.0))
     planner.speed = 1.0
     behind = planner.plan(body(person[0]), goal, (person, velocity))
     assert behind.speed_cap < 1.0 and abs(behind.path[-1, 1]) < 0.1
     for _ in range(25):  # 2.5 s at that cap, slowing to it from 1 m/s
         planner.follow(behind, goal, 0.1)
-    assert planner.speed < planner.config.people_slow_speed and planner.slow_time >= 2.0
+    assert planner.speed < planner.config.time_aware.people_slow_speed and planner.slow_time >= 2.0
     past = planner.plan(body(person[0]), goal, (person, velocity))
     assert past.speed_cap == 1.0 and abs(past.path[-1, 1]) > 0.5
 
 
 def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(monkeypatch):
     from groupnav.core import jit
-    from groupnav.planning.local import TIME_AWARE as TIME_AWARE_LOCAL
 
     if not jit.AVAILABLE:
         pytest.skip("numba not installed (pip install groupnav[fast])")
@@ -408,7 +371,7 @@ def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(mo
     def scan(t):
         return np.vstack([body(p) for p in people(t)[0]])
 
-    config = replace(TIME_AWARE_LOCAL, people_min_score_along_after=0.0)
+    config = replace(TIME_AWARE, time_aware=replace(TIME_AWARE.time_aware, people_min_score_along_after=0.0))
     poses = {}
     for compiled in (True, False):
         monkeypatch.setattr(jit, "AVAILABLE", compiled)

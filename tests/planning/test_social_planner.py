@@ -45,20 +45,6 @@ def test_robot_history_samples_every_0_4_s():
     np.testing.assert_allclose(s[:, 0], 4.9 - 0.4 * np.arange(7, -1, -1), atol=1e-9)
 
 
-def test_robot_joins_the_group_of_someone_walking_its_way_nearby():
-    from groupnav.planning.social import SocialPlannerConfig
-
-    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(robot_joins_groups=True))
-    robot = robot_history(speed=0.8)[None]
-    ahead_same_way = track(1, (2.0, 0.5), (1.0, 0.0)).history[None]
-    ahead_against = track(2, (2.0, -1.0), (-1.0, 0.0)).history[None]
-    far_same_way = track(3, (8.0, 0.0), (1.0, 0.0)).history[None]
-    obs = np.concatenate([robot, ahead_same_way, ahead_against, far_same_way])[None]
-    flags = planner.group_flags(obs, np.array([15.0, 0.0]))
-    assert flags[0].tolist() == [False, True, False, False]
-    assert (flags == flags.T).all()
-
-
 def _scene(*tracks_):
     robot = robot_history(speed=0.8)[None]
     return np.concatenate([robot] + [t.history[None] for t in tracks_])

@@ -15,7 +15,7 @@ from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.nav.planners import PLANNERS, parse_planners, with_overrides
 from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.perception.detector import DetectorConfig
-from groupnav.planning.local import LocalPlannerConfig
+from groupnav.planning.local import LocalPlannerConfig, TimeAwareConfig
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.planning.spacetime import SpaceTimeConfig
 from groupnav.report import markdown_table, print_json
@@ -31,19 +31,21 @@ def _fmt(m: dict) -> str:
 
 def _nav_config(args: argparse.Namespace) -> NavConfig:
     """NavConfig from --checkpoint and --set social.KEY=VALUE / spacetime.KEY=VALUE /
-    local.KEY=VALUE / detector.KEY=VALUE (SocialPlannerConfig, SpaceTimeConfig,
-    LocalPlannerConfig and DetectorConfig fields)."""
+    local.KEY=VALUE / timed.KEY=VALUE / detector.KEY=VALUE (SocialPlannerConfig,
+    SpaceTimeConfig, LocalPlannerConfig, its TimeAwareConfig and DetectorConfig fields)."""
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
     known = {**settable_fields(SocialPlannerConfig, "social."), **settable_fields(SpaceTimeConfig, "spacetime."),
-             **settable_fields(LocalPlannerConfig, "local."), **settable_fields(DetectorConfig, "detector.")}
-    values: dict[str, dict] = {"social": {}, "spacetime": {}, "local": {}, "detector": {}}
-    form = "social.KEY=VALUE, spacetime.KEY=VALUE, local.KEY=VALUE or detector.KEY=VALUE"
+             **settable_fields(LocalPlannerConfig, "local."), **settable_fields(TimeAwareConfig, "timed."),
+             **settable_fields(DetectorConfig, "detector.")}
+    values: dict[str, dict] = {"social": {}, "spacetime": {}, "local": {}, "timed": {}, "detector": {}}
+    form = "social.KEY=VALUE, spacetime.KEY=VALUE, local.KEY=VALUE, timed.KEY=VALUE or detector.KEY=VALUE"
     for key, value in parse_overrides(args.set, known, form).items():
         prefix, _, name = key.partition(".")
         values[prefix][name] = value
-    if values["local"] and PLANNERS[args.planner].local is None:
-        raise GroupnavError(f"--set local.*: planner {args.planner!r} commands velocities itself, with no local planner")
+    if (values["local"] or values["timed"]) and PLANNERS[args.planner].local is None:
+        raise GroupnavError(f"--set local.* / timed.*: planner {args.planner!r} commands velocities itself, "
+                            "with no local planner")
     return with_overrides(NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint), values)
 
 
@@ -145,9 +147,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.add_argument("--checkpoint", help="predictor checkpoint instead of the shipped weights")
     run.add_argument("--set", action="append", default=[],
-                     metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE|detector.KEY=VALUE",
+                     metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE|timed.KEY=VALUE|detector.KEY=VALUE",
                      help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig), "
-                     "local planner (LocalPlannerConfig) or person detector (DetectorConfig) setting, repeatable")
+                     "local planner (LocalPlannerConfig), its time-aware part (TimeAwareConfig) or person detector "
+                     "(DetectorConfig) setting, repeatable")
     run.add_argument("--disturbance-window", type=float, default=NavConfig.disturbance_window, metavar="S",
                      help="seconds between the robot-free branches of the disturbance_window metric (0: none)")
     run.set_defaults(func=_cmd_run)

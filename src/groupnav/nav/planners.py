@@ -128,9 +128,10 @@ class WaypointController:
         waypoint = view.goal if self.plan is None else self.plan.position
         t1 = time.perf_counter()
         pose, local, plan = view.pose, self.local, self.plan
+        timed = local.config.time_aware is not None  # it sees where people and groups walk
         path = local.plan(obstacle_points(view.scan, plan, pose, local), pose.to_robot(waypoint),
-                          people_in_robot_frame(view.tracks, pose) if local.config.predict_people else None,
-                          group_rows(plan, view.tracks) if local.config.group_space else None)
+                          people_in_robot_frame(view.tracks, pose) if timed else None,
+                          group_rows(plan, view.tracks) if timed else None)
         command = local.follow(path, pose.to_robot(view.goal), self.dt, None if plan is None else plan.speed_limit)
         local_path = None if path.path is None else pose.to_map(path.path)
         return Decision(command, np.asarray(waypoint, float), plan, local_path, t1 - t0)
@@ -271,10 +272,16 @@ def planner_social_config(name: str) -> SocialPlannerConfig:
 
 def with_overrides(config: StackConfig, values: dict[str, dict]) -> StackConfig:
     """``config`` with ``--set`` values applied on top of the planner's own local and social
-    configs (``values`` by section: ``local``, ``social``, ``spacetime``, ``detector``)."""
-    name, local, social = config.planner, values.get("local"), values.get("social")
-    return replace(config,
-                   local=replace(config.local or planner_local_config(name), **local) if local else config.local,
+    configs (``values`` by section: ``local``, ``timed`` (the local planner's time-aware
+    part), ``social``, ``spacetime``, ``detector``)."""
+    name, local, social, timed = config.planner, values.get("local"), values.get("social"), values.get("timed")
+    if local or timed:
+        base = config.local or planner_local_config(name)
+        if timed and base.time_aware is None:
+            raise GroupnavError(f"--set timed.*: planner {name!r} drives with CMU's local planner, which has no "
+                                "time-aware part (direct-timed is direct with it)")
+        local = replace(base, **(local or {}), **({"time_aware": replace(base.time_aware, **timed)} if timed else {}))
+    return replace(config, local=local or config.local,
                    social=replace(config.social or planner_social_config(name), **social) if social else config.social,
                    spacetime=replace(config.spacetime, **values.get("spacetime", {})),
                    detector=replace(config.detector, **values.get("detector", {})))

@@ -20,8 +20,8 @@ from scipy.sparse.csgraph import connected_components
 from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import Track
 from groupnav.planning.geometry import points_along
+from groupnav.groups.api import same_group_matrix
 from groupnav.predict.base import Predictor, constant_velocity_goal
-from groupnav.predict.navigan import MIN_HEADING_STEP
 
 HISTORY = 8  # samples
 STEP = 0.4  # s between samples
@@ -41,13 +41,7 @@ class SocialPlannerConfig:
     goal_reach: float = 3.2
     num_samples: int = 10  # predicted robot paths averaged into the plan
     period: float = STEP  # s, 2.5 Hz
-    # Group pooling hears others only through I_ij, and the pedestrian-trained classifier
-    # never groups the robot. With this rule the robot joins the group of anyone within
-    # join_distance walking within join_angle_deg of its goal direction (off by default:
-    # with the shipped oracle-goal model it changed nothing measurable, docs/navigation.md).
-    robot_joins_groups: bool = False
-    join_distance: float = 3.0  # m
-    join_angle_deg: float = 45.0
+    join_angle_deg: float = 45.0  # a group walks the robot's way within this of its goal direction
     # Joining the flow (the paper's premise; its model does not do it by itself here,
     # docs/navigation.md): when a group walks within join_angle_deg of the goal direction,
     # ahead within follow_range and follow_lateral of the line to the goal, the robot takes
@@ -98,7 +92,7 @@ class SocialPlannerConfig:
 
     def __post_init__(self) -> None:
         check_ranges(self, "social", positive=("waypoint_distance", "interaction_radius", "goal_reach", "num_samples",
-                                               "period", "join_distance", "follow_range", "follow_lateral",
+                                               "period", "follow_range", "follow_lateral",
                                                "obstacle_spacing"),
                      non_negative=("join_angle_deg", "follow_min_speed", "follow_distance", "yield_distance",
                                    "yield_horizon", "obstacle_horizon", "obstacle_reach_margin"))
@@ -206,12 +200,11 @@ class SocialPlanner:
             goals = constant_velocity_goal(obs, max(self.pred_len, round(c.goal_reach / STEP)))
             goals[0, 0] = self.robot_subgoal(here, goal)
         k = c.num_samples if self.predictor.stochastic else 1
-        extra = {}
         flags = None
-        uses_groups = getattr(self.predictor, "uses_groups", False)
+        uses_groups = self.predictor.uses_groups
         follows = c.follow_groups and goals is not None  # following steers through the predictor's goal
         if uses_groups or follows:
-            flags = self.group_flags(obs, goal, None if track_groups is None else np.asarray(track_groups)[keep])
+            flags = self.group_flags(obs, None if track_groups is None else np.asarray(track_groups)[keep])
         pairs = None
         if flags is not None:
             i, j = np.nonzero(np.triu(flags[1:, 1:], k=1))  # before the robot joins any group below
@@ -220,9 +213,8 @@ class SocialPlanner:
         if followed is not None:
             members, goals[0, 0], slot = followed
             flags[0, members] = flags[members, 0] = True
-        if uses_groups:
-            extra["same_group"] = flags[None]
-        samples = np.asarray(self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng, **extra))
+        samples = np.asarray(self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng,
+                                                    same_group=flags[None] if uses_groups else None))
         scene_paths = samples[:, 0].mean(axis=0)  # (N, pred_len, 2) mean over samples
         path = np.concatenate([here[None], scene_paths[0]])  # the robot's, from where it is
         distance, speed_limit, source = c.waypoint_distance, None, "predictor"
@@ -319,35 +311,14 @@ class SocialPlanner:
         reachable = np.linalg.norm(points - now[0], axis=1) <= c.top_speed * when + c.obstacle_reach_margin
         return points[reachable]
 
-    def group_flags(self, obs: np.ndarray, goal: np.ndarray, pedestrian_groups: np.ndarray | None = None) -> np.ndarray:
-        """I_ij (N, N) for one scene with the robot as agent 0: the classifier's groups among
-        the pedestrians (or the given labels), and, with ``robot_joins_groups``, the robot a
-        member of the group of every pedestrian near it who walks its way."""
-        from groupnav.groups.api import same_group_matrix
-        from groupnav.predict.neural import same_group_flags
-
-        c = self.config
-        scene = obs[0]  # (N, 8, 2)
+    def group_flags(self, obs: np.ndarray, pedestrian_groups: np.ndarray | None = None) -> np.ndarray:
+        """I_ij (N, N) for one scene with the robot as agent 0, alone: the classifier's groups
+        among the pedestrians, or the given labels."""
         if pedestrian_groups is None:
-            flags = same_group_flags(obs, np.ones(obs.shape[:2], bool))[0]
-        else:
-            flags = same_group_matrix(np.concatenate([[-1], pedestrian_groups])).astype(bool)
-        if not c.robot_joins_groups:
-            return flags
-        here = scene[0, -1]
-        to_goal = np.arctan2(goal[1] - here[1], goal[0] - here[0])
-        step = scene[1:, -1] - scene[1:, -2]
-        heading = np.arctan2(step[:, 1], step[:, 0])
-        walks_our_way = (np.linalg.norm(step, axis=1) >= MIN_HEADING_STEP) & (
-            np.abs(np.angle(np.exp(1j * (heading - to_goal)))) <= np.deg2rad(c.join_angle_deg))
-        near = np.linalg.norm(scene[1:, -1] - here, axis=1) <= c.join_distance
-        joined = np.flatnonzero(walks_our_way & near) + 1
-        if len(joined):
-            members = joined[:, None] == np.arange(len(scene))[None]  # the joined pedestrians
-            members = members.any(0) | flags[joined].any(0)  # and their group-mates
-            members[0] = False
-            flags[0], flags[:, 0] = members, members
-        return flags
+            from groupnav.predict.neural import same_group_flags  # torch only when the classifier runs
+
+            return same_group_flags(obs, np.ones(obs.shape[:2], bool))[0]
+        return same_group_matrix(np.concatenate([[-1], pedestrian_groups])).astype(bool)
 
     @staticmethod
     def _along(path: np.ndarray, distance: float) -> np.ndarray:

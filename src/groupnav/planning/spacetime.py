@@ -66,9 +66,6 @@ class SpaceTimeConfig:
     cell: float = 0.25
     max_speed: float = 1.0  # m/s, the robot's
     time_weight: float = 0.5  # m/s of force integral that a second of travel is worth
-    # Moves away from the goal are left out unless True: the robot does not reverse, and a plan
-    # that backs away has it turn round on the spot (and the next plan, often, turn back).
-    retreat: bool = False
     # The robot means to arrive within time_budget times the straight-line time at top speed
     # from where it first planned (0: no deadline); each second a plan would arrive later
     # (reckoning the straight line at top speed from its end) costs late_weight more.
@@ -119,7 +116,9 @@ class SpaceTimePlanner:
         self.layers = int(round(c.horizon / c.layer))
         reach = c.max_speed * c.layer / c.cell
         r = int(math.floor(reach + 1e-9))
-        self.moves = np.array([(i, j) for i in range(-r if c.retreat else 0, r + 1) for j in range(-r, r + 1)
+        # no move away from the goal: the robot does not reverse, and a plan that backs away
+        # has it turn round on the spot (and the next plan, often, turn back)
+        self.moves = np.array([(i, j) for i in range(0, r + 1) for j in range(-r, r + 1)
                                if i * i + j * j <= reach * reach + 1e-9])  # (M, 2) cells per layer: ahead, left
         self.half = self.layers * r  # the grid's half-width in cells: all the plan can reach
         self.deadline: float | None = None  # s, set by the first plan
@@ -236,7 +235,7 @@ class SpaceTimePlanner:
     @staticmethod
     def group_pairs(tracks: list[Track]) -> np.ndarray:
         """(P, 2) ids of tracked walkers the group classifier puts in one group."""
-        from groupnav.predict.neural import same_group_flags
+        from groupnav.predict.neural import same_group_flags  # torch only when the classifier runs
 
         if len(tracks) < 2:
             return np.zeros((0, 2), int)

@@ -18,6 +18,7 @@ class Predictor(abc.ABC):
     name: str = "predictor"
     stochastic: bool = False  # False: every one of the K samples is the same
     uses_goals: bool = False  # True: ``predict`` needs ``goals``
+    uses_groups: bool = False  # True: ``predict`` needs ``same_group``, the I_ij of group pooling
 
     @abc.abstractmethod
     def predict(
@@ -28,8 +29,10 @@ class Predictor(abc.ABC):
         num_samples: int = 1,
         goals: np.ndarray | None = None,
         rng: np.random.Generator | None = None,
+        same_group: np.ndarray | None = None,
     ) -> np.ndarray:
-        """K sampled futures for every agent of every window."""
+        """K sampled futures for every agent of every window; ``same_group`` (W, N, N) bool
+        says who walks in one group (read by the models that ``uses_groups``)."""
 
 
 def last_velocity(obs: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ class LinearPredictor(Predictor):
 
     name = "linear"
 
-    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None):
+    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
         obs_len = obs.shape[-2]
         t = np.arange(obs_len, dtype=np.float64)
         t_centred = t - t.mean()
@@ -32,7 +32,7 @@ class ConstantVelocityPredictor(Predictor):
 
     name = "cv"
 
-    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None):
+    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
         pred = obs[:, :, -1:, :] + _steps(pred_len) * last_velocity(obs)[:, :, None, :]
         return np.broadcast_to(pred, (num_samples, *pred.shape))
 
@@ -50,7 +50,7 @@ class NoisyHeadingCVPredictor(Predictor):
     def __init__(self, heading_std_deg: float = 25.0) -> None:
         self.heading_std = np.deg2rad(heading_std_deg)
 
-    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None):
+    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
         if rng is None:
             raise ValueError("cv-s is stochastic: pass a seeded numpy Generator as rng")
         vel = last_velocity(obs)  # (W, N, 2)

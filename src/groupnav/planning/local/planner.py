@@ -28,7 +28,69 @@ from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_li
 from groupnav.core.motion import Command
 
 
-PEOPLE_FALLBACKS = ("creep", "latest-conflict", "clearance")
+@dataclass(frozen=True)
+class TimeAwareConfig:
+    """Time-aware blocking (ours; CMU's planner sees where obstacles are, not where they go).
+
+    Tracked people walking at least people_min_speed are taken out of the scan and put back
+    where constant velocity says they will be every people_step up to people_horizon, each a
+    disc of people_radius. A predicted disc blocks a path only where the robot will be about
+    then: the path's first contact within people_arc_before (at least the path's 2 ·
+    clearance · scale within reach of a point) behind to people_arc_after ahead of the arc
+    length the robot covers by then going to the speed cap at people_accel. The caps in
+    people_speeds are tried in order (with every path scale), the first with a free path
+    wins and caps the robot's speed; a cap of 0 stops the robot, pointed along a path
+    nobody's prediction crosses near it. With none free, the cap, scale and path that keep
+    the robot furthest from every walker's predicted centre (see ``_clearest``); with the
+    scan blocking even those, the scan's own path at people_fallback_speed.
+
+    Group space: the segments between members of one group (pairs given to ``plan()``, from
+    the planner's groups) block too, points every group_space_spacing: where someone walks,
+    along both members' constant-velocity predictions up to group_space_horizon, timed as
+    their discs; between two who stand, as scan points. Crossing it means passing between a
+    group's members (the group intrusions of design.md §8).
+    """
+
+    people_min_speed: float = 0.3  # m/s; slower people stay in the scan as they are
+    people_horizon: float = 2.0  # s
+    people_step: float = 0.25  # s
+    people_radius: float = 0.3  # m
+    people_arc_before: float = 0.9  # m, about a path's length within clearance of a disc it crosses
+    people_arc_after: float = 0.5  # m
+    people_speeds: tuple[float, ...] = (1.0, 0.6, 0.3, 0.0)  # m/s, fastest first
+    # A cap's path is taken only if it scores at least this fraction of the best path with the
+    # walkers' predictions left out (the scan's still points only): the robot slows behind a
+    # crossing walker instead of turning away to walk ahead of him. None reaching it: the
+    # first free path. 0: the first free path always.
+    people_min_score: float = 0.8
+    # deg: walkers heading within this of the goal direction stay in the best path the cap's
+    # path is held against (they are not crossing: the robot overtakes a slow one rather than
+    # crawling behind him). 0: every walker is left out.
+    people_min_score_along_deg: float = 45.0
+    # s: those walkers are kept in the comparison only once the robot has driven slower than
+    # people_slow_speed for this long (stuck behind someone slow), not at every cycle. 0: always.
+    people_min_score_along_after: float = 2.0
+    people_slow_speed: float = 0.6  # m/s
+    people_fallback_speed: float = 0.3  # m/s, when the scan blocks every way the fallback may take
+    people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
+    group_space_spacing: float = 0.3  # m; under twice the smallest clearance (0.45 m · 0.75): no path slips through
+    # m between the two centres (three abreast span about 2 m): walking groups keep closer,
+    # and a long segment between two joined by mistake would wall off the way
+    group_space_max_gap: float = 2.5
+    # s: a group walking toward the robot sweeps a band as wide as the group, which the robot
+    # must see early enough to step aside from
+    group_space_horizon: float = 4.0
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "timed", positive=("people_horizon", "people_step", "people_radius", "people_accel",
+                                              "group_space_spacing", "group_space_max_gap"),
+                     non_negative=("people_min_speed", "people_arc_before", "people_arc_after", "people_min_score",
+                                   "people_min_score_along_deg", "people_min_score_along_after", "people_slow_speed",
+                                   "people_fallback_speed", "group_space_horizon"))
+        speeds = np.asarray(self.people_speeds, float)
+        if not len(speeds) or speeds.min() < 0 or (np.diff(speeds) >= 0).any():
+            raise GroupnavError(f"timed.people_speeds must be speeds (m/s) from fastest to slowest, each at least 0, "
+                                f"got {self.people_speeds}")
 
 
 @dataclass(frozen=True)
@@ -55,96 +117,23 @@ class LocalPlannerConfig:
     heading_slow_range: float = 0.0  # rad; beyond the tolerance the target speed falls to 0 over this (0: CMU's, brake at once)
     slow_down_distance: float = 0.85  # m, speed falls linearly within this distance of the goal
     goal_tolerance: float = 0.2  # m, stop here
-    # Time-aware blocking (ours; off: CMU's planner sees where obstacles are, not where they
-    # go). Tracked people walking at least people_min_speed are taken out of the scan and
-    # put back where constant velocity says they will be every people_step up to
-    # people_horizon, each a disc of people_radius. A predicted disc blocks a path only
-    # where the robot will be about then: the path's first contact within people_arc_before
-    # (at least the path's 2 · clearance · scale within reach of a point) behind to
-    # people_arc_after ahead of the arc length the robot covers by then going to the speed
-    # cap at people_accel. The caps in people_speeds are tried in order (with every path
-    # scale), the first with a free path wins and caps the robot's speed; a cap of 0 stops the
-    # robot, pointed along a path nobody's prediction crosses near it. With none free,
-    # people_fallback says what to do: "creep" (the plain scan chooses the path, the speed
-    # is capped at people_fallback_speed), "latest-conflict" (over every cap, stopping
-    # included, scale and path not blocked by the scan: the one whose first crossing of
-    # someone's predicted way comes latest, ties to the better score; see _latest_conflict)
-    # or "clearance" (the same choices, the one that keeps the robot furthest from every
-    # walker's predicted centre; see _clearest).
-    predict_people: bool = False
-    people_min_speed: float = 0.3  # m/s; slower people stay in the scan as they are
-    people_horizon: float = 2.0  # s
-    people_step: float = 0.25  # s
-    people_radius: float = 0.3  # m
-    people_arc_before: float = 0.9  # m, about a path's length within clearance of a disc it crosses
-    people_arc_after: float = 0.5  # m
-    people_speeds: tuple[float, ...] = (1.0, 0.6, 0.3)  # m/s
-    # A cap's path is taken only if it scores at least this fraction of the best path with the
-    # walkers' predictions left out (the scan's still points only): the robot slows behind a
-    # crossing walker instead of turning away to walk ahead of him. None reaching it: the
-    # first free path. 0: the first free path always.
-    people_min_score: float = 0.0
-    # deg: walkers heading within this of the goal direction stay in the best path the cap's path
-    # is held against (they are not crossing: the robot overtakes a slow one rather than
-    # crawling behind him). 0: every walker is left out.
-    people_min_score_along_deg: float = 0.0
-    # s: those walkers are kept in the comparison only once the robot has driven slower than
-    # people_slow_speed for this long (stuck behind someone slow), not at every cycle. 0: always.
-    people_min_score_along_after: float = 0.0
-    people_slow_speed: float = 0.6  # m/s
-    people_fallback: str = "creep"  # or "latest-conflict", "clearance"
-    people_fallback_speed: float = 0.3  # m/s, for "creep"
-    people_accel: float = 1.0  # m/s², the robot's (RobotLimits.max_accel), not the follower's ramp
-    # Group space (ours): the segments between members of one group (pairs given to plan(),
-    # from the social planner's groups) block too, points every group_space_spacing: where
-    # someone walks, along both members' constant-velocity predictions, timed as their discs;
-    # between two who stand, as scan points. Crossing a group's space means passing between
-    # its members (the group intrusions of design.md §8). Pairs further apart than
-    # group_space_max_gap are left out: walking groups keep closer, and a long segment between
-    # two the classifier joined by mistake would wall off the way (and cost the planner dearly).
-    group_space: bool = False
-    group_space_spacing: float = 0.3  # m; under twice the smallest clearance (0.45 m · 0.75): no path slips through
-    group_space_max_gap: float = 2.5  # m between the two centres (three abreast span about 2 m)
-    # s, group space is predicted this far (its members' discs, like everyone's: people_horizon).
-    # A group walking toward the robot sweeps a band as wide as the group, which the robot must
-    # see early enough to step aside; a walker alone is passed by a small turn (and 3–4 s for
-    # the discs did not help: docs/results/ablations.md).
-    group_space_horizon: float = 2.0
-    # m (ours): no stopping (a cap of 0) while a walker's constant-velocity way passes this close
-    # to the robot within group_space_horizon; it drives on at a moving cap or the fallback's
-    # choice. Where the robot stood in the way of a group walking at it, the group met it
-    # there (docs/results/follow_slot.md). 0: off.
-    approach_distance: float = 0.0
+    time_aware: TimeAwareConfig | None = None  # ours: where tracked people and groups walk (None: CMU's)
 
     def __post_init__(self) -> None:
         check_ranges(self, "local", positive=("rotation_step_deg", "points_to_block", "range", "range_step", "min_range",
                                               "voxel_size", "lookahead", "yaw_gain", "max_yaw_rate", "max_speed",
-                                              "accel", "people_horizon", "people_step", "people_radius",
-                                              "people_accel", "group_space_spacing", "group_space_max_gap"),
+                                              "accel"),
                      non_negative=("max_rotation_from_goal_deg", "dir_weight", "heading_tolerance",
-                                   "heading_slow_range", "slow_down_distance", "goal_tolerance", "people_min_speed",
-                                   "people_arc_before", "people_arc_after", "people_min_score",
-                                   "people_min_score_along_deg", "people_min_score_along_after", "people_slow_speed",
-                                   "people_fallback_speed", "group_space_horizon", "approach_distance"))
+                                   "heading_slow_range", "slow_down_distance", "goal_tolerance"))
         if not self.scales or min(self.scales) <= 0 or self.min_range > self.range:
             raise GroupnavError(f"local: scales must be > 0 and min_range at most range, got scales {self.scales}, "
                                 f"min_range {self.min_range} and range {self.range}")
-        speeds = np.asarray(self.people_speeds, float)
-        if not len(speeds) or speeds.min() < 0 or (np.diff(speeds) >= 0).any():
-            raise GroupnavError(f"people_speeds must be speeds (m/s) from fastest to slowest, each at least 0, "
-                                f"got {self.people_speeds}")
-        if self.people_fallback not in PEOPLE_FALLBACKS:
-            raise GroupnavError(f"people_fallback must be one of {', '.join(PEOPLE_FALLBACKS)}, got {self.people_fallback!r}")
 
 
 # The local planner of our planners (group-navigan and its ablations, direct-timed,
-# least-force): CMU's library and follower, plus time-aware blocking of walking people,
-# group space predicted 4 s ahead, the clearance fallback, a slower follower in turns, and
-# the overtaking of a slow walker going the robot's way after 2 s stuck behind him.
-TIME_AWARE = LocalPlannerConfig(predict_people=True, heading_slow_range=0.3, people_fallback="clearance",
-                                group_space=True, people_min_score=0.8, people_speeds=(1.0, 0.6, 0.3, 0.0),
-                                group_space_horizon=4.0, people_min_score_along_deg=45.0,
-                                people_min_score_along_after=2.0)
+# least-force): CMU's library, a follower that keeps some speed through small turns, and
+# time-aware blocking of walking people and group space.
+TIME_AWARE = LocalPlannerConfig(heading_slow_range=0.3, time_aware=TimeAwareConfig())
 
 
 @dataclass(frozen=True)
@@ -186,9 +175,9 @@ class LocalPlanner:
     def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None,
              groups: np.ndarray | None = None) -> LocalPlan:
         """``obstacles`` (M, 2) and ``goal`` (2,) in the robot frame (x forward); ``people``
-        (positions (K, 2), velocities (K, 2)), robot frame, for ``predict_people``; ``groups``
-        (P, 2) rows of ``people`` two by two in one group, for ``group_space``."""
-        c = self.config
+        (positions (K, 2), velocities (K, 2)), robot frame, and ``groups`` (P, 2) rows of
+        ``people`` two by two in one group, for time-aware blocking (``time_aware``)."""
+        c, t = self.config, self.config.time_aware
         goal = np.asarray(goal, float)
         goal_dir = math.atan2(goal[1], goal[0])
         goal_dist = float(np.hypot(*goal))
@@ -197,29 +186,24 @@ class LocalPlanner:
         candidates = np.flatnonzero(np.abs(diff) <= np.deg2rad(c.max_rotation_from_goal_deg) + 1e-9)
         crop = min(c.range, max(goal_dist, c.min_range))
         score = self._scores(goal_dir, candidates)  # one cycle's, for every scale, cap and fallback
-        if c.predict_people and people is not None:
+        if t is not None and people is not None:
             pos, vel = (np.asarray(a, float).reshape(-1, 2) for a in people)
-            walking = np.hypot(*vel.T) >= c.people_min_speed
-            pairs = self._pairs(groups, len(pos)) if c.group_space else np.zeros((0, 2), int)
-            pairs = pairs[np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T) <= c.group_space_max_gap]
+            walking = np.hypot(*vel.T) >= t.people_min_speed
+            pairs = self._pairs(groups, len(pos))
+            pairs = pairs[np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T) <= t.group_space_max_gap]
             moving = walking[pairs].any(axis=1)
             standing = pairs[~moving]
             obstacles = self._near(np.concatenate([
-                obstacles, points_along(pos[standing[:, 0]], pos[standing[:, 1]], c.group_space_spacing)[0]]))
+                obstacles, points_along(pos[standing[:, 0]], pos[standing[:, 1]], t.group_space_spacing)[0]]))
             if walking.any():
                 gap = np.hypot(*(obstacles[:, None] - pos[walking][None]).transpose(2, 0, 1)).min(axis=1)
-                still = obstacles[gap > c.people_radius + c.voxel_size]  # the scan without the walkers
+                still = obstacles[gap > t.people_radius + c.voxel_size]  # the scan without the walkers
                 scene = self._timed_scene(still, pos, vel, walking, pairs[moving], crop, candidates, score, goal_dir)
-                plan = self._plan_timed(scene)
+                plan = self._plan_timed(scene) or self._clearest(scene)
                 if plan is not None:
                     return plan
-                fallback = {"latest-conflict": self._latest_conflict, "clearance": self._clearest}.get(c.people_fallback)
-                if fallback is not None:
-                    plan = fallback(scene)
-                    if plan is not None:
-                        return plan
                 return replace(self._plan_static(obstacles, score, goal_dist, candidates),
-                               speed_cap=c.people_fallback_speed)
+                               speed_cap=t.people_fallback_speed)
             return self._plan_static(obstacles, score, goal_dist, candidates)
         return self._plan_static(self._near(obstacles), score, goal_dist, candidates)
 
@@ -243,19 +227,19 @@ class LocalPlanner:
         grid lookups of one scale serve every cap. With group space and no path clear of it,
         the same again clear of the people only: passing between members of a group is
         better than coming near anyone."""
-        c = self.config
+        c, t = self.config, self.config.time_aware
         first = None
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
             include = np.arange(scene.timed) < upto
-            # stopping only where people_speeds lists 0 (and approach_distance allows it)
-            for cap_index, cap in enumerate(scene.caps[:len(c.people_speeds)]):
+            # stopping only where people_speeds lists 0
+            for cap_index, cap in enumerate(scene.caps[:len(t.people_speeds)]):
                 for scale in c.scales:
                     plan = self._choose(scene.contacts(scale), scene.blocked(cap_index, scale, include), scene.score,
                                         scene.crop, scale, scene.candidates)
                     if plan is None:
                         continue
                     plan = replace(plan, speed_cap=cap)
-                    if c.people_min_score <= 0 or plan.score >= c.people_min_score * scene.unhindered_score(cap_index, scale):
+                    if t.people_min_score <= 0 or plan.score >= t.people_min_score * scene.unhindered_score(cap_index, scale):
                         return plan
                     if first is None:
                         first = plan
@@ -266,93 +250,47 @@ class LocalPlanner:
     def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates, score, goal_dir) -> "_TimedScene":
         """The scan without walkers, the walkers' predicted discs and the predicted group space
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
-        at each of people_speeds and 0 (stopping), the 0 left out where approach_distance
-        forbids stopping."""
-        c = self.config
+        at each of people_speeds and 0 (stopping)."""
+        c, t = self.config, self.config.time_aware
         # stopping covers least: it widens no window's reach (people_speeds falls, so a 0 there is last)
-        caps = c.people_speeds if c.people_speeds[-1] == 0 else (*c.people_speeds, 0.0)
-        steps, walkers = self._constant_velocity(pos[walking], vel[walking], c.people_horizon)
+        caps = t.people_speeds if t.people_speeds[-1] == 0 else (*t.people_speeds, 0.0)
+        steps, walkers = self._constant_velocity(pos[walking], vel[walking], t.people_horizon)
         points, steps = self._disc_points(walkers, steps)
         discs = len(points)
         heading = np.arctan2(vel[walking, 1], vel[walking, 0])
-        along = np.abs(np.angle(np.exp(1j * (heading - goal_dir)))) < np.deg2rad(c.people_min_score_along_deg)
-        along &= self.slow_time >= c.people_min_score_along_after
+        along = np.abs(np.angle(np.exp(1j * (heading - goal_dir)))) < np.deg2rad(t.people_min_score_along_deg)
+        along &= self.slow_time >= t.people_min_score_along_after
         along = np.repeat(along, discs // len(heading))  # per disc point: K walkers × S steps × 7
         if len(pairs):
             space, space_steps = self._predicted_group_space(pos, vel, pairs)
             points, steps = np.concatenate([points, space]), np.concatenate([steps, space_steps])
             along = np.concatenate([along, np.zeros(len(space), bool)])
-        times = steps * c.people_step
+        times = steps * t.people_step
         dist = np.hypot(points[:, 0], points[:, 1])
         # A path comes within the clearance of a point at distance d only from arc d − clearance
         # on (less the grid's rounding, under 0.11 m): a point beyond every window's reach
         # cannot block.
         covered = np.stack([self._covered(times, cap) for cap in caps])  # (caps, points)
-        latest = covered.max(axis=0) + c.people_arc_after
+        latest = covered.max(axis=0) + t.people_arc_after
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
-        if not self._may_stop(pos[walking], vel[walking]):
-            caps, covered = caps[:-1], covered[:-1]  # stopping is the last cap: the others keep their index
         return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
                            candidates, score, furthest, caps, covered[:, useful], steps[useful], walkers,
                            along[useful])
 
-    def _may_stop(self, pos: np.ndarray, vel: np.ndarray) -> bool:
-        """False while some walker's constant-velocity way passes within approach_distance of
-        the robot (the origin) over the next group_space_horizon."""
-        c = self.config
-        if c.approach_distance <= 0:
-            return True
-        closest = np.clip(-(pos * vel).sum(1) / np.maximum((vel * vel).sum(1), 1e-9), 0.0, c.group_space_horizon)
-        return not (np.hypot(*(pos + vel * closest[:, None]).T) < c.approach_distance).any()
-
-    def _latest_conflict(self, scene: "_TimedScene") -> LocalPlan | None:
-        """When every path at every cap crosses someone's predicted way: the cap (stopping
-        included unless approach_distance forbids it), scale and path, free of the scan, whose
-        first crossing comes latest (ties: the higher score, then the faster cap and the larger
-        scale). Later means more time for the walker to make room and for the next cycle to
-        find a way; creeping along the scan's path instead keeps the robot where a walker from
-        the side is heading. None when the scan blocks every path."""
-        c, lib = self.config, self.library
-        score = scene.score.ravel()
-        levels = int(scene.steps[:scene.discs].max(initial=0)) + 1  # group space, further ahead, is not asked
-        best, best_key = None, None
-        for cap_index, cap in enumerate(scene.caps):
-            for scale in c.scales:
-                contacts = scene.contacts(scale)
-                counts = contacts[0]
-                hit = scene.hits(cap_index, scale, scene.discs)
-                # crossed[s, path]: a disc point of time step s crosses the path
-                crossed = np.bincount(scene.crossing_keys(scale)[hit], minlength=levels * counts.size
-                                      ).reshape(levels, counts.size) > 0
-                first = np.where(crossed.any(axis=0), crossed.argmax(axis=0), levels).astype(float)  # in steps
-                first[counts.ravel() >= c.points_to_block] = -1.0  # blocked by the scan
-                latest = first.max()
-                tied = np.where(first == latest, score, -1.0)
-                flat = int(np.flatnonzero(tied == tied.max())[-1])  # exact ties: the last
-                key = (latest, score[flat])
-                if latest >= 0 and (best_key is None or key > best_key):
-                    best_key = key
-                    best = (cap, scale, *np.unravel_index(flat, counts.shape))
-        if best is None:
-            return None
-        cap, scale, rot_index, path_index = best
-        return replace(self._segment(int(rot_index), int(lib.group[path_index]), scene.crop, scale,
-                                     scene.candidates, 0), speed_cap=float(cap))
-
     def _clearest(self, scene: "_TimedScene") -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
-        included unless approach_distance forbids it), scale and first segment free of the scan
+        included), scale and first segment free of the scan
         (some path of its group is) that keeps the robot furthest from every walker's predicted
         centre up to people_horizon, the robot going on straight after the segment's end. A
         distance of clearance + people_radius (what blocking keeps) is enough: among choices
         that keep it, or tie, the better score wins, then the faster cap and the larger scale.
         None when the scan blocks every path."""
-        c, lib = self.config, self.library
+        c, t, lib = self.config, self.config.time_aware, self.library
         walkers = scene.walkers[:, 1:]  # (K, S, 2); the present is the same for every choice
-        times = np.arange(1, walkers.shape[1] + 1) * c.people_step
-        enough = c.library.clearance + c.people_radius
+        times = np.arange(1, walkers.shape[1] + 1) * t.people_step
+        enough = c.library.clearance + t.people_radius
         rot = self.rotations[scene.candidates]
         cos, sin = np.cos(rot)[:, None, None], np.sin(rot)[:, None, None]
         best, best_key = None, None
@@ -397,8 +335,7 @@ class LocalPlanner:
     def _disc_points(self, centres: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points of every walker's disc at each of ``centres`` (K, S, 2), at time ``steps``
         (S,) in people_step (centre and six on the rim), and the time step of each point."""
-        c = self.config
-        ring = c.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
+        ring = self.config.time_aware.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
         offsets = np.concatenate([[0.0], ring])
         disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
         return disc.reshape(-1, 2), np.broadcast_to(steps[None, :, None], disc.shape[:3]).ravel()
@@ -406,25 +343,26 @@ class LocalPlanner:
     def _constant_velocity(self, pos: np.ndarray, vel: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
         """The time steps (S,) every people_step up to ``horizon`` and where each of ``pos``
         (K, 2) is then at ``vel`` (K, S, 2)."""
-        steps = np.arange(int(horizon / self.config.people_step + 1e-9) + 1)
-        return steps, pos[:, None] + vel[:, None] * (steps * self.config.people_step)[None, :, None]
+        step = self.config.time_aware.people_step
+        steps = np.arange(int(horizon / step + 1e-9) + 1)
+        return steps, pos[:, None] + vel[:, None] * (steps * step)[None, :, None]
 
     def _predicted_group_space(self, pos: np.ndarray, vel: np.ndarray, pairs: np.ndarray
                                ) -> tuple[np.ndarray, np.ndarray]:
         """Points along the segment between the two of each pair every people_step up to
         group_space_horizon, both predicted at constant velocity, and the time step of each."""
-        c = self.config
-        steps, at = self._constant_velocity(pos, vel, c.group_space_horizon)
+        t = self.config.time_aware
+        steps, at = self._constant_velocity(pos, vel, t.group_space_horizon)
         points, seg, _ = points_along(at[pairs[:, 0]].reshape(-1, 2), at[pairs[:, 1]].reshape(-1, 2),
-                                      c.group_space_spacing)
+                                      t.group_space_spacing)
         return points, np.tile(steps, len(pairs))[seg]
 
     def _covered(self, times: np.ndarray, cap: float) -> np.ndarray:
         """Arc length (m) the robot covers by ``times`` going from its present (commanded)
         speed to ``cap`` at people_accel."""
-        c = self.config
-        ramp = min(abs(cap - self.speed) / c.people_accel, float(times.max(initial=0.0)))  # s until at cap
-        speed_then = self.speed + np.sign(cap - self.speed) * c.people_accel * np.minimum(times, ramp)
+        accel = self.config.time_aware.people_accel
+        ramp = min(abs(cap - self.speed) / accel, float(times.max(initial=0.0)))  # s until at cap
+        speed_then = self.speed + np.sign(cap - self.speed) * accel * np.minimum(times, ramp)
         return np.where(times <= ramp, (self.speed + speed_then) / 2 * times,
                         (self.speed + cap) / 2 * ramp + cap * (times - ramp))
 
@@ -480,11 +418,11 @@ class LocalPlanner:
     def _timed_window(self, covered, crop, scale) -> tuple[np.ndarray, np.ndarray]:
         """Per timed point, the window of first-contact arcs (arc_resolution units, inclusive)
         about the arc the robot has ``covered`` (m) by the point's time."""
-        c = self.config
+        c, t = self.config, self.config.time_aware
         unit = scale * c.library.arc_resolution
-        before = max(c.people_arc_before, 2 * c.library.clearance * scale)
+        before = max(t.people_arc_before, 2 * c.library.clearance * scale)
         lo = np.floor(np.maximum(covered - before, 0.0) / unit)
-        hi = np.minimum(np.ceil((covered + c.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
+        hi = np.minimum(np.ceil((covered + t.people_arc_after) / unit), int(crop / scale / c.library.arc_resolution))
         return lo, hi
 
     def _timed_hits(self, contacts, covered, crop, scale) -> np.ndarray:
@@ -537,7 +475,8 @@ class LocalPlanner:
         else:
             target = top * max(0.0, 1.0 - excess / c.heading_slow_range)
             self.speed = float(np.clip(target, self.speed - c.accel * dt, self.speed + c.accel * dt))
-        self.slow_time = self.slow_time + dt if self.speed < c.people_slow_speed else 0.0
+        if c.time_aware is not None:
+            self.slow_time = self.slow_time + dt if self.speed < c.time_aware.people_slow_speed else 0.0
         return Command(self.speed, omega)
 
 
@@ -545,8 +484,8 @@ class LocalPlanner:
 class _TimedScene:
     """One cycle's obstacles for time-aware blocking: the scan without walkers, then the
     ``timed`` points (the walkers' discs, the first ``discs`` of them, then group space);
-    ``covered`` (caps, points), the arc covered at each of ``caps`` (people_speeds, then 0 if not there:
-    stopping; no 0 where approach_distance forbids stopping) by each point's time, and
+    ``covered`` (caps, points), the arc covered at each of ``caps`` (people_speeds, then 0 if not
+    there: stopping) by each point's time, and
     ``steps`` (points,) its time in people_step. The grid lookups of a scale are made when
     first asked for (most cycles find a free path at the first scale)."""
 
@@ -564,7 +503,6 @@ class _TimedScene:
     walkers: np.ndarray  # (K, S, 2) the walkers' predicted centres every people_step
     along: np.ndarray  # (timed,) the point is a disc of a walker going the robot's way (people_min_score_along_deg)
     _by_scale: dict = field(default_factory=dict)
-    _keys: dict = field(default_factory=dict)
     _unhindered: dict = field(default_factory=dict)
     _hits: dict = field(default_factory=dict)
 
@@ -605,11 +543,3 @@ class _TimedScene:
         counts = np.zeros(self.score.size, np.int64)
         kernels.timed_block_counts(key, arc, point, lo, hi, include, counts)
         return counts.reshape(self.score.shape)
-
-    def crossing_keys(self, scale: float) -> np.ndarray:
-        """Per timed contact of ``scale``: step · (R · 343) + rotation · 343 + path, so that
-        one bincount gives which paths each time step's discs cross."""
-        if scale not in self._keys:
-            counts, (key, _, k) = self.contacts(scale)
-            self._keys[scale] = self.steps[k] * counts.size + key
-        return self._keys[scale]
