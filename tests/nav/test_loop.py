@@ -1,6 +1,7 @@
 """The whole loop on a short episode, and the experiment runner's records and summary."""
 
 import json
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -280,17 +281,14 @@ def test_parallel_backends_give_the_same_episodes():
     assert serial["metrics"] == threads["metrics"]
 
 
-def test_unknown_or_missing_backend_is_a_clear_error():
-    import importlib.util
-
-    import pytest
-
-
+def test_unknown_or_missing_backend_is_a_clear_error(monkeypatch):
     with pytest.raises(GroupnavError, match="valid: loky"):
         run_experiment(short(seconds=1.0), "direct", 2, workers=2, backend="dask", progress=False)
-    if importlib.util.find_spec("ray") is None:
-        with pytest.raises(GroupnavError, match="pip install ray"):
-            run_experiment(short(seconds=1.0), "direct", 2, workers=2, backend="ray", progress=False)
+    with pytest.raises(GroupnavError, match="--workers 0 would run nothing"):
+        run_experiment(short(seconds=1.0), "direct", 2, workers=0, progress=False)
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed: import ray raises
+    with pytest.raises(GroupnavError, match=r"pip install 'groupnav\[ray\]'"):
+        run_experiment(short(seconds=1.0), "direct", 2, workers=2, backend="ray", progress=False)
 
 
 def test_virtual_obstacles_join_the_scan_except_where_the_robot_stands():

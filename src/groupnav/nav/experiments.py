@@ -4,7 +4,10 @@ with means and 95 % confidence intervals."""
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
+import os
+import socket
 import traceback
 from dataclasses import asdict, fields, is_dataclass, replace
 from functools import cache
@@ -60,18 +63,65 @@ def summarise(records: list[dict]) -> dict:
 BACKENDS = ("loky", "threading", "ray")
 
 
-def _backend(name: str) -> str:
-    """A joblib backend; ``ray`` spreads episodes over a Ray cluster (``pip install ray``;
-    connect with ``ray.init(address=...)`` or the RAY_ADDRESS variable)."""
+def _backend(name: str, workers: int) -> str:
+    """``name`` and ``workers`` checked: a joblib backend, or ``ray`` (run by :func:`_ray_records`)."""
     if name not in BACKENDS:
         raise GroupnavError(f"unknown backend {name!r}; valid: {', '.join(BACKENDS)}")
-    if name == "ray":
-        try:
-            from ray.util.joblib import register_ray
-        except ImportError:
-            raise GroupnavError("backend 'ray' needs Ray: pip install ray") from None
-        register_ray()
+    if workers == 0:
+        raise GroupnavError("--workers 0 would run nothing: give 1 or more, or -1 for all cores")
     return name
+
+
+def _ray_records(scenario: Scenario, seeds: list[int], config: NavConfig, workers: int, bar: dict) -> list[dict]:
+    """The episodes as Ray tasks, at most ``workers`` at a time (negative: as many as the
+    cluster has CPUs), in seed order. Ray's own tasks rather than its joblib backend: joblib
+    refuses ``return_as="generator"`` for that backend, so there would be no progress, and it
+    would start a new pool of actors for every run of a table.
+
+    Connects to the cluster at RAY_ADDRESS, else starts a local Ray of ``workers`` CPUs
+    (not all of the machine's); an already initialised Ray is used as it is. ``bar``: the
+    progress bar's tqdm arguments, shown once connected."""
+    try:
+        import ray
+    except ImportError:
+        raise GroupnavError("backend 'ray' needs Ray: pip install 'groupnav[ray]'") from None
+    if not ray.is_initialized():
+        address = os.environ.get("RAY_ADDRESS")
+        if address:
+            _check_reachable(address)
+            try:
+                ray.init(address=address)
+            except ConnectionError as exc:
+                raise GroupnavError(f"RAY_ADDRESS={address}: no Ray cluster there ({exc})") from None
+        else:
+            ray.init(address="local", num_cpus=None if workers < 0 else workers)
+    episode = ray.remote(_episode)
+    limit = len(seeds) if workers < 0 else workers
+    todo = iter(enumerate(seeds))
+    running: dict = {}  # task → index of its seed
+    records: list = [None] * len(seeds)
+    with tqdm(**bar) as progress:
+        while True:
+            for index, seed in itertools.islice(todo, limit - len(running)):
+                running[episode.remote(scenario, seed, config)] = index
+            if not running:
+                return records
+            (ref,), _ = ray.wait(list(running), num_returns=1)
+            records[running.pop(ref)] = ray.get(ref)
+            progress.update()
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Refuse a ``host:port`` RAY_ADDRESS that nothing listens on at once, where ``ray.init``
+    would retry for minutes; other forms (``auto``, ``local``) are left to Ray."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise GroupnavError(f"RAY_ADDRESS={address}: cannot reach a Ray cluster there "
+                            f"({exc.strerror or type(exc).__name__})") from None
 
 
 def _changed(config) -> dict:
@@ -133,9 +183,11 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
     bar = dict(desc=f"{planner} {scenario.name}", total=episodes, disable=not progress)
     if workers == 1:
         records = [_episode(scenario, s, config) for s in tqdm(seeds, **bar)]
+    elif _backend(backend, workers) == "ray":
+        records = _ray_records(scenario, seeds, config, workers, bar)
     else:
         jobs = (delayed(_episode)(scenario, s, config) for s in seeds)
-        with parallel_config(backend=_backend(backend), n_jobs=workers):
+        with parallel_config(backend=backend, n_jobs=workers):
             records = list(tqdm(Parallel(return_as="generator")(jobs), **bar))  # in seed order
     summary = {
         "scenario": scenario.name,
