@@ -127,7 +127,7 @@ def test_unreachable_goal_warns(tmp_path):
 
 
 def test_python_api_parse():
-    import tomllib
+    from groupnav.sim.scenario import tomllib  # tomli on Python 3.10
 
     s = parse_scenario(tomllib.loads(MINIMAL), "inline")
     assert s.groups[0].size == 3 and s.robot.max_speed == 1.0 and s.dt == 0.1

@@ -13,8 +13,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import time
-import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -33,6 +33,11 @@ from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
 from groupnav.predict.losses import smoothed_bce, variety_loss
 from groupnav.predict.neural import GeneratorPredictor, build_networks, data_protocol, model_config, windows_same_group
 from groupnav.predict.sgan import integrate
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10 (ROS 2 Humble's): the same parser from PyPI, declared for it in pyproject.toml
+    import tomli as tomllib
 
 
 # train_goal → the evaluation goal mode giving the same goals (for "random-step", whose

@@ -10,7 +10,7 @@ be reached through the free space.
 from __future__ import annotations
 
 import math
-import tomllib
+import sys
 import warnings
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -22,6 +22,11 @@ from scipy import ndimage
 
 from groupnav.errors import GroupnavError
 from groupnav.perception.types import point_segment_distance
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10 (ROS 2 Humble's): the same parser from PyPI, declared for it in pyproject.toml
+    import tomli as tomllib
 
 ON_GOAL = ("respawn", "leave")
 
