@@ -16,6 +16,7 @@ import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field, fields
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -112,6 +113,24 @@ class TrainConfig:
             raise GroupnavError(f"scales must satisfy 0 < scale_min <= scale_max, got {self.scale_min} … {self.scale_max}")
 
 
+def _recipes_dir() -> Path:
+    return Path(str(resources.files("groupnav") / "configs"))
+
+
+def recipe_names() -> list[str]:
+    """The training recipes shipped in ``groupnav/configs`` (the checkout's ``configs/``)."""
+    return sorted(f.stem for f in _recipes_dir().glob("*.toml"))
+
+
+def _recipe(path: str | os.PathLike) -> Path:
+    """``path``, or the shipped recipe of that name (``sgan_20v``): an installed groupnav has
+    no ``configs/`` folder in the working directory."""
+    path = Path(path)
+    if path.exists() or str(path) not in recipe_names():
+        return path
+    return _recipes_dir() / f"{path}.toml"
+
+
 def load_train_config(path: str | os.PathLike | None = None, overrides: list[str] = (), **explicit) -> TrainConfig:
     """Defaults, then the TOML file (top-level keys; ``[network]`` for architecture, or
     ``[model]`` in a file that leaves the model's name to the command line), then ``--set
@@ -119,11 +138,11 @@ def load_train_config(path: str | os.PathLike | None = None, overrides: list[str
     values: dict = {}
     known = {f.name: f for f in fields(TrainConfig)}
     if path is not None:
-        path = Path(path)
+        path = _recipe(path)
         try:
             values = tomllib.loads(path.read_text())
         except FileNotFoundError:
-            raise GroupnavError(f"config file {path} does not exist") from None
+            raise GroupnavError(f"config file {path} does not exist; shipped recipes: {', '.join(recipe_names())}") from None
         except tomllib.TOMLDecodeError as exc:
             raise GroupnavError(f"{path}: invalid TOML: {exc}") from None
         # TOML cannot hold both model = "sgan" and a [model] table
