@@ -9,6 +9,7 @@ Python loop runs over windows or agents.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 import torch
@@ -46,6 +47,10 @@ class AgentBatch:
         p, b = self.num_agents, self.num_scenes
         offsets = torch.arange(k, device=self.obs.device)
 
+        @overload
+        def rep(x: torch.Tensor) -> torch.Tensor: ...
+        @overload
+        def rep(x: torch.Tensor | None) -> torch.Tensor | None: ...
         def rep(x: torch.Tensor | None) -> torch.Tensor | None:
             return None if x is None else x.repeat(k, *([1] * (x.dim() - 1)))
 

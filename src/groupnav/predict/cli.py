@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 from pathlib import Path
 
 from groupnav.cli import seed_arg
@@ -43,7 +44,7 @@ def _print_eval(result: dict) -> None:
         f"{result['model']} on {where}: {result['sequences']} sequences, {result['peds']} pedestrians, "
         f"{result['obs_len']} → {result['pred_len']} steps, goal {result['goal']}"
     )
-    rows = [["K=1", result["k1"]]]
+    rows: list[list[Any]] = [["K=1", result["k1"]]]
     if result["samples"] > 1:
         rows += [[f"best of {result['samples']}, scene-min", result["scene_min"]],
                  [f"best of {result['samples']}, per-ped min", result["per_ped"]]]

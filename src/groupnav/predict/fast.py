@@ -30,6 +30,7 @@ covered: ``FastGenerator.supports`` says so and the caller keeps the torch path.
 from __future__ import annotations
 
 import threading
+from typing import TypeGuard, cast
 
 import numpy as np
 import torch
@@ -38,7 +39,7 @@ from torch import nn
 
 from groupnav.core import jit
 from groupnav.predict import kernels
-from groupnav.predict.navigan import MIN_HEADING_STEP, NaviGANGenerator
+from groupnav.predict.navigan import MIN_HEADING_STEP, NaviGANConfig, NaviGANGenerator
 from groupnav.predict.sgan import PoolNet, SGANGenerator, TrajectoryEncoder
 from groupnav.threads import one_blas_thread, relu_, sigmoid_, tanh
 
@@ -74,7 +75,7 @@ def _cell(gates: np.ndarray, c: np.ndarray | None, out: np.ndarray | None = None
     hd = gates.shape[0] // 4
     if jit.AVAILABLE:
         first = c is None
-        if first:
+        if c is None:
             c = np.empty((hd, gates.shape[1]), np.float32)
         if out is None:
             out = np.empty_like(c)
@@ -113,7 +114,10 @@ class _LSTM:
     @classmethod
     def of_encoder(cls, enc: TrajectoryEncoder) -> "_LSTM":
         lstm = enc.lstm
-        return cls(lstm.weight_ih_l0, lstm.weight_hh_l0, _np(lstm.bias_ih_l0) + _np(lstm.bias_hh_l0),
+        # nn.LSTM registers its per-layer parameters by name: typed Tensor | Module
+        w_ih, w_hh = cast(torch.Tensor, lstm.weight_ih_l0), cast(torch.Tensor, lstm.weight_hh_l0)
+        b_ih, b_hh = cast(torch.Tensor, lstm.bias_ih_l0), cast(torch.Tensor, lstm.bias_hh_l0)
+        return cls(w_ih, w_hh, _np(b_ih) + _np(b_hh),
                    _np(enc.embed.weight), _np(enc.embed.bias))
 
 
@@ -163,9 +167,9 @@ class _MLP:
 
     def __init__(self, seq: nn.Sequential, first: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         mods = list(seq)
-        linears = [k for k, m in enumerate(mods) if isinstance(m, nn.Linear)]
+        linears = {k: m for k, m in enumerate(mods) if isinstance(m, nn.Linear)}
         self.relu = [k + 1 < len(mods) and isinstance(mods[k + 1], nn.ReLU) for k in linears]
-        self.layers = [tuple(_f32(_np(mods[k].weight).T, _np(mods[k].bias))) for k in linears]
+        self.layers = [tuple(_f32(_np(m.weight).T, _np(m.bias))) for m in linears.values()]
         if first is not None:
             self.layers[0] = tuple(_f32(*first))
 
@@ -275,13 +279,13 @@ class FastGenerator:
         self.navigan = isinstance(generator, NaviGANGenerator)
         self.uses_goals = self.navigan
         self.uses_groups = self.navigan and c.pooling == "group"
-        if self.navigan:
+        if isinstance(generator, NaviGANGenerator):
             self._init_navigan(generator)
         else:
             self._init_sgan(generator)
 
     @staticmethod
-    def supports(generator: nn.Module) -> bool:
+    def supports(generator: nn.Module) -> TypeGuard[SGANGenerator | NaviGANGenerator]:
         if isinstance(generator, NaviGANGenerator):
             return True
         return isinstance(generator, SGANGenerator) and not generator.config.pool_every_step
@@ -307,7 +311,8 @@ class FastGenerator:
         self.encoders = _Encoder(g.intent_encoder, g.force_encoder)
         self.pool = _Pool(g.pool)
         # The goal embedding feeds the intention MLP's first layer: folded in.
-        w1, b1 = _np(g.intent_context[0].weight), _np(g.intent_context[0].bias)
+        layer1 = cast(nn.Linear, g.intent_context[0])
+        w1, b1 = _np(layer1.weight), _np(layer1.bias)
         w_goal = w1[:, h_enc:] @ _np(g.goal_embed.weight)
         first = (np.vstack([w1[:, :h_enc].T, w_goal.T]), w1[:, h_enc:] @ _np(g.goal_embed.bias) + b1)
         self.intent_context = _MLP(g.intent_context, first=first)
@@ -347,7 +352,7 @@ class FastGenerator:
             if self.navigan:
                 if goals is None:
                     raise ValueError("Navi-GAN models are goal-conditioned: pass goals")
-                return self._navigan(obs32, rel_t, noise, *_f32(goals - origin), same_group)
+                return self._navigan(obs32, rel_t, noise, _f32(goals - origin)[0], same_group)
             return self._sgan(obs32, rel_t, noise)
 
     def _sgan(self, obs: np.ndarray, rel_t: np.ndarray, noise: np.ndarray) -> np.ndarray:
@@ -373,6 +378,7 @@ class FastGenerator:
     def _navigan(self, obs: np.ndarray, rel_t: np.ndarray, noise: np.ndarray, goals: np.ndarray,
                  same_group: np.ndarray | None) -> np.ndarray:
         c = self.config
+        assert isinstance(c, NaviGANConfig) and self.pool is not None  # set by _init_navigan
         if self.uses_groups and same_group is None:
             raise ValueError("group pooling needs the same-group flags")
         p, t_pred, hd = len(obs), c.pred_len, c.decoder_h_dim
@@ -380,7 +386,7 @@ class FastGenerator:
         h_both = self.encoders(rel_t)
         h_intent, h_force = h_both[:, : c.encoder_h_dim], h_both[:, c.encoder_h_dim :]
         intent = self.intent_context(np.concatenate([h_intent, goals - last], axis=1))
-        weight = group_weights(obs, same_group) if self.uses_groups else None
+        weight = group_weights(obs, same_group) if self.uses_groups and same_group is not None else None
         force = self.force_context(np.concatenate([h_force, self.pool(h_force, last, weight)], axis=1))
 
         k = len(noise) // p
@@ -396,7 +402,8 @@ class FastGenerator:
             kernels.navigan_decode(self.intent_w, self.force_w, self.out_w, state, pos, goal, hd,
                                    c.mix == "attention", out)
             return out.reshape(t_pred, 2, k, p).transpose(2, 3, 0, 1)
-        c_i = c_f = None
+        c_i: np.ndarray | None = None
+        c_f: np.ndarray | None = None
         for t in range(t_pred):
             _, c_i = _cell(np.dot(self.intent_w, intent_in), c_i, out=state[5 : 5 + hd])
             _, c_f = _cell(np.dot(self.force_w, hidden), c_f, out=state[5 + hd :])
@@ -425,7 +432,7 @@ class FastGenerator:
             return np.zeros((num_samples, 1, len(real), c.pred_len, 2))
         noise = scene_noise(num_samples, len(scene), c.noise_dim, c.noise_type, generator)
         scene_goals = scene_same = None
-        if self.uses_goals:
+        if self.uses_goals and goals is not None:  # missing ones: displacements says so
             scene_goals = goals[0] if everyone else goals[0][real]
         if self.uses_groups and same_group is not None:  # missing ones: _navigan says so
             scene_same = np.asarray(same_group[0], bool)

@@ -108,6 +108,7 @@ class NaviGANGenerator(nn.Module):
         c_f = torch.zeros_like(h_f)
         rel = batch.obs_rel[:, -1].repeat(samples, 1)
         pos = batch.obs[:, -1].repeat(samples, 1)
+        assert batch.goals is not None  # goal-conditioned: GeneratorPredictor.predict checks
         goal = batch.goals.repeat(samples, 1)
         out = []
         for _ in range(c.pred_len):

@@ -218,7 +218,7 @@ class SGANGenerator(nn.Module):
 class SGANDiscriminator(nn.Module):
     """Scores a whole trajectory (observation + future) as real or generated."""
 
-    def __init__(self, config: SGANConfig) -> None:
+    def __init__(self, config: NetworkSizes) -> None:
         super().__init__()
         c = self.config = config
         self.encoder = TrajectoryEncoder(c.embedding_dim, c.d_h_dim)

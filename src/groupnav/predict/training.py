@@ -15,6 +15,7 @@ import math
 import os
 import time
 import tomllib
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -107,7 +108,7 @@ class TrainConfig:
             raise GroupnavError(f"scales must satisfy 0 < scale_min <= scale_max, got {self.scale_min} … {self.scale_max}")
 
 
-def load_train_config(path: str | os.PathLike | None = None, overrides: list[str] = (), **explicit) -> TrainConfig:
+def load_train_config(path: str | os.PathLike | None = None, overrides: Sequence[str] = (), **explicit) -> TrainConfig:
     """Defaults, then the TOML file (top-level keys; ``[network]`` for architecture, or
     ``[model]`` in a file that leaves the model's name to the command line), then ``--set
     key=value`` overrides (``model.key=value`` for architecture), then explicit flags."""
