@@ -12,7 +12,7 @@ import numpy as np
 try:
     import numba
 except ImportError:  # the numpy fast paths remain
-    numba = None
+    numba = None  # type: ignore[assignment]  # an optional module: mypy types the name as the module
 
 AVAILABLE = numba is not None
 

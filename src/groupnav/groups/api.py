@@ -9,6 +9,7 @@ translations do not matter. Velocities come from finite differences of the posit
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import cast
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -102,7 +103,7 @@ def detect_groups(
 ) -> np.ndarray:
     """Group labels of observed windows: ``groups_from_proba(predict_proba(...))``."""
     valid = _valid_samples(positions, mask)
-    return groups_from_proba(predict_proba(positions, mask, model, dt), threshold, valid.any(-1))
+    return groups_from_proba(predict_proba(positions, mask, model, dt), threshold, cast(np.ndarray, valid.any(-1)))
 
 
 def same_group_matrix(labels: np.ndarray) -> np.ndarray:

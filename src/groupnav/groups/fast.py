@@ -63,7 +63,8 @@ def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = 
     else:
         pos_t, vel_t = positions.transpose(2, 1, 0), vel.transpose(2, 1, 0)  # (2, T, P): time-major
         dx, dy = pos_t[:, :, cols] - pos_t[:, :, rows]
-        feats = time_major_features(dx, dy, *vel_t[:, :, rows], *vel_t[:, :, cols], np.ones(dx.shape, bool), config)
+        (ax, ay), (bx, by) = vel_t[:, :, rows], vel_t[:, :, cols]
+        feats = time_major_features(dx, dy, ax, ay, bx, by, np.ones(dx.shape, bool), config)
     scored = feats[:, 0] <= model.gate_distance  # the classifier's own gate, as predict_proba applies it
     p_pairs = np.zeros(len(rows))
     if scored.any():

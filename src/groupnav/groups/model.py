@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from scipy.special import expit
@@ -87,8 +87,8 @@ class PairClassifier:
         path.parent.mkdir(parents=True, exist_ok=True)
         meta = dict(self.meta, format_version=FORMAT_VERSION, kernel=self.kernel,
                     feature_names=list(self.feature_names))
-        arrays = {name: np.asarray(getattr(self, name), dtype=float) for name in _ARRAYS}
-        scalars = {name: np.float64(getattr(self, name)) for name in _SCALARS}
+        arrays: dict[str, Any] = {name: np.asarray(getattr(self, name), dtype=float) for name in _ARRAYS}
+        scalars: dict[str, Any] = {name: np.float64(getattr(self, name)) for name in _SCALARS}
         with open(path, "wb") as fh:
             np.savez_compressed(fh, **arrays, **scalars, meta=np.array(json.dumps(meta)))
         return path
@@ -119,9 +119,11 @@ class PairClassifier:
             raise GroupnavError(f"{path}: inconsistent array shapes in group model")
         meta.pop("format_version")
         kernel = meta.pop("kernel")
+        arrays: dict[str, Any] = {name: fields[name] for name in _ARRAYS}
+        scalars: dict[str, Any] = {name: float(fields[name]) for name in _SCALARS}
         return cls(
-            **{name: fields[name] for name in _ARRAYS},
-            **{name: float(fields[name]) for name in _SCALARS},
+            **arrays,
+            **scalars,
             kernel=kernel,
             feature_names=names,
             meta=meta,

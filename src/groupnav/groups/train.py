@@ -116,7 +116,7 @@ def fit_classifier(
                     pred = _svm(C, gamma).fit(X[train], y[train]).decision_function(Xv[val]) >= 0
                     fold_f1.append(f1_score(yv[val], pred, zero_division=0.0))
                 scores[(share, C, gamma)] = float(np.min(fold_f1)) if fold_f1 else 0.0
-    share, C, gamma = max(scores, key=scores.get)
+    share, C, gamma = max(scores, key=scores.__getitem__)
     X, y, part = samples[share]
     best = _svm(C, gamma).fit(X, y)
     decision = cross_val_predict(_svm(C, gamma), X, y, cv=list(_folds(part)), method="decision_function")

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -131,7 +132,7 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
     labels = cluster(pts, config.eps, closed=closed)
     k = labels.max() + 1
     count = np.bincount(labels, minlength=k)  # a run merged across the wrap leaves an empty label
-    centre = np.stack([np.bincount(labels, pts[:, 0], k), np.bincount(labels, pts[:, 1], k)], axis=1)
+    centre: np.ndarray = np.stack([np.bincount(labels, pts[:, 0], k), np.bincount(labels, pts[:, 1], k)], axis=1)
     centre /= np.maximum(count, 1)[:, None]
     # extents across and along the line of sight: a body's visible arc spans its
     # full width across the beam and about a radius along it
@@ -146,7 +147,7 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
     keep = ((count >= config.min_points) & (width >= config.min_width) & (width <= config.max_width)
             & (depth <= config.max_width))
     hidden = _hidden_ends(scan, beams, labels, k, config.occlusion_margin, closed)  # (k, 2): low, high beam end
-    occluded = hidden.any(axis=1)
+    occluded = cast(np.ndarray, hidden.any(axis=1))  # numpy's stubs: np.bool | array for any axis
     if config.centre_correction:
         mean = centre
         centre = mean + (math.pi / 8.0) * width[:, None] * away

@@ -153,6 +153,7 @@ class Tracker:
     def _costs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Negative log-likelihood ``(T, D)`` of each detection for each track, and the gate mask."""
         c = self.config
+        assert self.stamp is not None  # set by update before it costs
         s = self.p[:, :2, :2] + self._r
         det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
         dx = z[None, :, 0] - self.x[:, 0:1]
@@ -297,6 +298,7 @@ class Tracker:
     def _histories(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(T, history_len, 2)`` positions at 0.4 s spacing and the count of genuine rows."""
         c = self.config
+        assert self.stamp is not None  # tracks() returns early without one
         tau = self.stamp - c.history_step * np.arange(c.history_len - 1, -1, -1)
         j = np.clip(np.searchsorted(self.log_t, tau, side="right") - 1, 0, c.log_len - 2)
         t0, t1 = self.log_t[j], self.log_t[j + 1]
