@@ -10,6 +10,7 @@ import argparse
 import time
 import warnings
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -56,7 +57,7 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    rows = []
+    rows: list[list[Any]] = []
     for name in builtin_names():
         if name == "random":
             rows.append([name, "-", "-", "random groups: --groups N --group-size M"])

@@ -15,7 +15,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, cast, overload
 
 import numpy as np
 from scipy import ndimage
@@ -286,7 +286,7 @@ class _Table:
     def __init__(self, data: Any, path: str, source: str) -> None:
         if not isinstance(data, dict):
             raise GroupnavError(f"{source}: '{path}' must be a table, got {type(data).__name__}")
-        self.data, self.path, self.source, self.used = data, path, source, set()
+        self.data, self.path, self.source, self.used = data, path, source, set[str]()
 
     def _key(self, key: str) -> str:
         return f"{self.path}.{key}" if self.path else key
@@ -361,17 +361,21 @@ class _Table:
             raise GroupnavError(f"{self.source}: unknown key(s) {', '.join(repr(self._key(k)) for k in unknown)}")
 
 
+@overload
+def _point_in_area(t: _Table, key: str, area: tuple[float, float]) -> tuple[float, float]: ...
+@overload
+def _point_in_area(t: _Table, key: str, area: tuple[float, float], default: Any) -> tuple[float, float] | None: ...
 def _point_in_area(t: _Table, key: str, area: tuple[float, float], default: Any = ...) -> tuple[float, float] | None:
     p = t.vector(key, 2, default)
     if p is not None and not (0 <= p[0] <= area[0] and 0 <= p[1] <= area[1]):
         raise t._fail(key, f"a point inside the area [0, {area[0]}] x [0, {area[1]}]", list(p))
-    return p
+    return cast("tuple[float, float] | None", p)  # vector checked the length
 
 
 def _read_group(t: _Table, area: tuple[float, float], individual: bool) -> GroupSpec:
     size = 1 if individual else t.integer("size", lo=2)
     start = _point_in_area(t, "start", area, None)
-    region = t.vector("start_region", 4, None) if not individual else None
+    region = cast("tuple[float, float, float, float] | None", t.vector("start_region", 4, None)) if not individual else None
     if (start is None) == (region is None):
         what = "'start'" if individual else "exactly one of 'start' or 'start_region'"
         raise GroupnavError(f"{t.source}: '{t.path}' needs {what}")
@@ -391,7 +395,7 @@ def _read_group(t: _Table, area: tuple[float, float], individual: bool) -> Group
     sp.finish()
     if speed.min > speed.max:
         raise GroupnavError(f"{t.source}: '{sp.path}.min' must be <= '{sp.path}.max'")
-    radius = t.vector("radius", 2, list(GroupSpec.radius))
+    radius = cast("tuple[float, float]", t.vector("radius", 2, list(GroupSpec.radius)))  # TOML has no null
     if not (0.05 <= radius[0] <= radius[1] <= 1.0):
         raise t._fail("radius", "[min, max] with 0.05 <= min <= max <= 1.0", list(radius))
     spacing = t.number("spacing", GroupSpec.spacing, lo=0, strict_lo=True) if not individual else GroupSpec.spacing
