@@ -216,11 +216,13 @@ class SocialPlanner:
         if flags is not None:
             i, j = np.nonzero(np.triu(flags[1:, 1:], k=1))  # before the robot joins any group below
             pairs = np.stack([ids[i], ids[j]], axis=1)
-        followed = self.followed_group(obs[0], flags, goal, self.deadline - stamp) if follows else None
+        followed = self.followed_group(obs[0], flags, goal, self.deadline - stamp) if follows and flags is not None else None
         if followed is not None:
+            assert flags is not None and goals is not None  # following reads both
             members, goals[0, 0], slot = followed
             flags[0, members] = flags[members, 0] = True
         if uses_groups:
+            assert flags is not None  # group_flags set them
             extra["same_group"] = flags[None]
         samples = np.asarray(self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng, **extra))
         scene_paths = samples[:, 0].mean(axis=0)  # (N, pred_len, 2) mean over samples
@@ -313,8 +315,8 @@ class SocialPlanner:
             t_start.append(stamp[i].ravel())
             t_end.append(stamp[i].ravel())
         points, seg, w = points_along(np.concatenate(starts), np.concatenate(ends), c.obstacle_spacing)
-        t_start, t_end = np.concatenate(t_start), np.concatenate(t_end)
-        when = t_start[seg] + w * (t_end[seg] - t_start[seg])
+        t0, t1 = np.concatenate(t_start), np.concatenate(t_end)
+        when = t0[seg] + w * (t1[seg] - t0[seg])
         # A predicted position matters only if the robot could be there by then.
         reachable = np.linalg.norm(points - now[0], axis=1) <= c.top_speed * when + c.obstacle_reach_margin
         return points[reachable]

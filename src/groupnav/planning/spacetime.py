@@ -150,7 +150,7 @@ class SpaceTimePlanner:
         start = half * side + half
         cost[start] = 0.0
         parents = []
-        best = (np.inf, None, 0)  # (cost, cell, layer) of the best plan that arrives
+        best: tuple[float, int | None, int] = (np.inf, None, 0)  # (cost, cell, layer) of the best plan that arrives
         for k in range(self.layers):
             src = np.flatnonzero(np.isfinite(cost) & ~at_goal)
             # the walkers at the middle of the layer, where the force stands for the whole move
@@ -179,6 +179,7 @@ class SpaceTimePlanner:
         cell, layer, total_cost = (best[1], best[2], best[0]) if arrives else (end, self.layers, float(beyond[end]))
         if not np.isfinite(total_cost):
             return SpaceTimePlan(position[None], np.inf, False)
+        assert cell is not None  # a finite cost has its cell
         chain = [cell]
         for k in range(layer - 1, -1, -1):
             chain.append(parents[k][chain[-1]])

@@ -130,7 +130,8 @@ def build_library(config: LibraryConfig = LibraryConfig()) -> PathLibrary:
     res, clear = config.grid_resolution, config.clearance
     lo = paths.reshape(-1, 2).min(axis=0) - clear
     hi = paths.reshape(-1, 2).max(axis=0) + clear
-    shape = tuple(int(v) for v in np.ceil((hi - lo) / res))
+    cells_x, cells_y = np.ceil((hi - lo) / res)
+    shape = (int(cells_x), int(cells_y))
     num_cells = shape[0] * shape[1]
     # Path samples every arc_resolution suffice: the clearance spans 9 of them.
     step = max(1, int(round(config.arc_resolution / config.sample_spacing)))

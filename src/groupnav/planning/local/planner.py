@@ -334,7 +334,8 @@ class LocalPlanner:
                 key = (latest, score[flat])
                 if latest >= 0 and (best_key is None or key > best_key):
                     best_key = key
-                    best = (cap, scale, *np.unravel_index(flat, counts.shape))
+                    rot_index, path_index = np.unravel_index(flat, counts.shape)
+                    best = (cap, scale, rot_index, path_index)
         if best is None:
             return None
         cap, scale, rot_index, path_index = best
@@ -378,8 +379,8 @@ class LocalPlanner:
                     best_key, best = key, (cap, scale, int(rot_index), int(group))
         if best is None:
             return None
-        cap, scale, rot_index, group = best
-        return replace(self._segment(rot_index, group, scene.crop, scale, scene.candidates, 0), speed_cap=float(cap))
+        cap, scale, best_rot, best_group = best
+        return replace(self._segment(best_rot, best_group, scene.crop, scale, scene.candidates, 0), speed_cap=float(cap))
 
     def _plan_static(self, obstacles, score, goal_dist, candidates) -> LocalPlan:
         c = self.config
