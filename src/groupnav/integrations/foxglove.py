@@ -223,9 +223,9 @@ class McapRecorder:
                             "text": f"{tr.id}" + (f" g{groups[tr.id]}" if tr.id in groups else "")}])
             for tr in record.tracks]))
         self._record_prediction(record, prefix, groups)
-        plan = [_entity(t, "goal", cubes=[_shape(*record.goal, 0.4, (0.9, 0.2, 0.2))])]
+        plan = [_entity(t, "goal", cubes=[_shape(record.goal[0], record.goal[1], 0.4, (0.9, 0.2, 0.2))])]
         if np.isfinite(record.waypoint).all():
-            plan.append(_entity(t, "waypoint", spheres=[_shape(*record.waypoint, 0.3, (0.2, 0.9, 0.2))]))
+            plan.append(_entity(t, "waypoint", spheres=[_shape(record.waypoint[0], record.waypoint[1], 0.3, (0.2, 0.9, 0.2))]))
         if record.local_path is not None and len(record.local_path) > 1:
             plan.append(_entity(t, "local path", lines=[_line(record.local_path, (0.2, 0.9, 0.2), 0.04)]))
         self._write(f"{prefix}/plan", "foxglove.SceneUpdate", t, _scene(t, plan))

@@ -54,7 +54,7 @@ class RewardConfig:
         check_ranges(self, "reward", non_negative=("discomfort_distance",))
 
 
-class CrowdNavEnv(gym.Env):
+class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module require() imports at run time
     """The robot of a scenario driven by (v, ω) actions among the scenario's crowd, 10 Hz.
 
     ``reset(seed=s)`` seeds the World with ``s``, as ``groupnav nav run --seed s`` does
@@ -98,6 +98,7 @@ class CrowdNavEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
         world, c = self.world, self.reward_config
+        assert world is not None, "call reset() before step()"
         v, omega = np.clip(np.asarray(action, float).reshape(2), self.action_space.low, self.action_space.high)
         before = float(np.linalg.norm(world.robot.position - world.robot_goal))
         world.step(Command(float(v), float(omega)))
@@ -119,6 +120,7 @@ class CrowdNavEnv(gym.Env):
 
     def _nearest_gap(self) -> float:
         """Smallest gap (centre distance minus both radii) between the robot and anyone, m."""
+        assert self.world is not None  # set by reset
         gt = self.world.ground_truth()
         if len(gt.ids) == 0:
             return math.inf
@@ -127,6 +129,7 @@ class CrowdNavEnv(gym.Env):
 
     def _observe(self) -> dict:
         world = self.world
+        assert world is not None and self.stack is not None  # set by reset
         scan = world.scan()
         tracks = self.stack.perceive(scan)
         pose = scan.pose  # the estimate, as the navigation stack sees it

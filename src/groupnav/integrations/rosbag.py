@@ -164,7 +164,7 @@ def _replay(scans: Iterable[Scan], stack: NavigationStack, goal: np.ndarray) -> 
     groups: dict[int, int] = {}
     last_plan = None
     cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
-    n_scans, stamps, ids, counts = 0, [], set(), []
+    n_scans, stamps, ids, counts = 0, [], set[int](), []
     for scan in scans:
         out = stack.step(scan, (0.0, 0.0), goal)  # odometry: only the classical robots read it
         plan = out.plan
