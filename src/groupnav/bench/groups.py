@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -53,7 +54,7 @@ def run() -> dict:
     rows, cols = np.triu_indices(N_TRACKS, 1)
     distance = np.linalg.norm(positions[rows, -1] - positions[cols, -1], axis=1)
     with threadpool_limits(1):
-        figures = {
+        figures: dict[str, Any] = {
             "pairs": n_pairs,
             "pairs_inside_gate": int(np.sum(distance <= model.gate_distance)),
             "support_vectors": len(model.support_vectors),

@@ -134,6 +134,7 @@ def counterfactual_deviation(trace: EpisodeTrace) -> tuple[np.ndarray, np.ndarra
     """Positions with the robot and without it over the steps both runs have (T, N, 2 each),
     where both exist (T, N), and the distance between them there (T, N; 0 elsewhere)."""
     cf = trace.counterfactual_ped_xy
+    assert cf is not None, "the trace has no counterfactual"
     steps = min(len(cf), len(trace.ped_xy))
     real, free = trace.ped_xy[:steps], cf[:steps]
     both = np.isfinite(real).all(-1) & np.isfinite(free).all(-1)

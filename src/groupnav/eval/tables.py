@@ -67,6 +67,7 @@ def evaluate_split(
 ) -> dict:
     """One model on one split's test part (or on ``windows``): the ``predict eval`` JSON."""
     if windows is None:
+        assert split is not None, "give the split or its windows"
         windows = load_split(split, "test", config, data_dir)
         if windows.num_windows == 0:
             raise no_windows_error(f"split(s) {split}", config)

@@ -9,6 +9,7 @@ import traceback
 from dataclasses import asdict, fields, is_dataclass, replace
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
@@ -111,7 +112,7 @@ def fingerprint(scenario: Scenario, config: NavConfig) -> str:
     has any. Two runs with the same fingerprint differ only if the code does (`code_digest`)."""
     filled = replace(config, local=config.local or planner_local_config(config.planner),
                      social=config.social or planner_social_config(config.planner))
-    parts = {"scenario": asdict(scenario), "nav": _changed(filled)}
+    parts: dict[str, Any] = {"scenario": asdict(scenario), "nav": _changed(filled)}
     predictor = planner_entry(config.planner).predictor
     if predictor is not None:
         weights = Path(config.predictor_checkpoint or shipped_weights(predictor, config.predictor_split))
@@ -206,7 +207,7 @@ def paired_comparison(a: dict[int, dict], b: dict[int, dict]) -> dict:
     seeds = sorted(set(a) & set(b))
     if not seeds:
         raise GroupnavError("the two runs share no seed: compare runs of the same seeds")
-    out = {"seeds": len(seeds), "metrics": {}}
+    out: dict[str, Any] = {"seeds": len(seeds), "metrics": {}}
     for key, source in SUMMARY_KEYS.items():
         pairs = [(a[s][source], b[s][source]) for s in seeds  # floats or None (load_episodes)
                  if a[s].get(source) is not None and b[s].get(source) is not None]

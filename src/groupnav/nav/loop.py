@@ -9,6 +9,7 @@ oracle ablations, which say so in their name).
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Callable
 
@@ -182,7 +183,7 @@ def _branch_ends(branches: list[tuple[int, World]], window: int, last: int, ids:
 
 
 def score_records(scenario: Scenario, seed: int, records: list[GroundTruth], robot_radius: float, goal: np.ndarray,
-                  counterfactual: bool = True, branches: list[tuple[int, World]] = (), window: int = 0
+                  counterfactual: bool = True, branches: Sequence[tuple[int, World]] = (), window: int = 0
                   ) -> tuple[EpisodeTrace, dict]:
     """The trace of an episode's ground truth (one record per step) and its metrics, with the
     robot-free counterfactual of the same seed unless ``counterfactual`` is false, and the

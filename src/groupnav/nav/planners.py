@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import Callable, Protocol
+from typing import Callable, Protocol, TypeVar
 
 import numpy as np
 
@@ -115,6 +115,7 @@ class WaypointController:
         restarts from now."""
         if t < self.next_plan - 1e-6:
             return False
+        assert self.source is not None  # step asks only with a source
         period = self.source.period
         self.next_plan = self.next_plan + period if t < self.next_plan + period - 1e-6 else t + period
         return True
@@ -204,6 +205,7 @@ def _direct(config, prior_map, limits, dt, seed, predictor) -> Controller:
 
 def _social(config, prior_map, limits, dt, seed, predictor) -> Controller:
     entry = PLANNERS[config.planner]
+    assert entry.predictor is not None  # every social planner names its predictor
     predictor = predictor or build_predictor(entry.predictor, config.predictor_split, config.predictor_checkpoint)
     social = SocialPlanner(predictor, config.social or entry.social, seed=seed)
     return WaypointController(_local(config), dt, SocialSource(social))
@@ -269,7 +271,10 @@ def planner_social_config(name: str) -> SocialPlannerConfig:
     return PLANNERS[name].social
 
 
-def with_overrides(config: StackConfig, values: dict[str, dict]) -> StackConfig:
+_Config = TypeVar("_Config", bound=StackConfig)
+
+
+def with_overrides(config: _Config, values: dict[str, dict]) -> _Config:
     """``config`` with ``--set`` values applied on top of the planner's own local and social
     configs (``values`` by section: ``local``, ``social``, ``spacetime``, ``detector``)."""
     name, local, social = config.planner, values.get("local"), values.get("social")

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 from groupnav.cli import seed_arg
 from groupnav.data.cli import add_data_dir_option
