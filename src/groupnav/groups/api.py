@@ -9,6 +9,7 @@ translations do not matter. Velocities come from finite differences of the posit
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import cast
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -77,7 +78,7 @@ def groups_from_proba(
     agents get -1. Labels are numbered 0, 1, ... per window in order of first member.
     """
     proba = np.asarray(proba, dtype=float)
-    batch = proba.reshape((int(np.prod(proba.shape[:-2])),) + proba.shape[-2:])
+    batch: np.ndarray = proba.reshape((int(np.prod(proba.shape[:-2])),) + proba.shape[-2:])
     w, n, _ = batch.shape
     agents = np.ones((w, n), bool) if mask is None else np.asarray(mask, bool).reshape(w, n)
     k, i, j = np.nonzero(batch >= threshold)
@@ -102,7 +103,7 @@ def detect_groups(
 ) -> np.ndarray:
     """Group labels of observed windows: ``groups_from_proba(predict_proba(...))``."""
     valid = _valid_samples(positions, mask)
-    return groups_from_proba(predict_proba(positions, mask, model, dt), threshold, valid.any(-1))
+    return groups_from_proba(predict_proba(positions, mask, model, dt), threshold, cast(np.ndarray, valid.any(-1)))
 
 
 def same_group_matrix(labels: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import Callable, Protocol
+from typing import Callable, Protocol, TypeVar
 
 import numpy as np
 
@@ -115,6 +115,7 @@ class WaypointController:
         restarts from now."""
         if t < self.next_plan - 1e-6:
             return False
+        assert self.source is not None  # step asks only with a source
         period = self.source.period
         self.next_plan = self.next_plan + period if t < self.next_plan + period - 1e-6 else t + period
         return True
@@ -205,6 +206,7 @@ def _direct(config, prior_map, limits, dt, seed, predictor) -> Controller:
 
 def _social(config, prior_map, limits, dt, seed, predictor) -> Controller:
     entry = PLANNERS[config.planner]
+    assert entry.predictor is not None  # every social planner names its predictor
     predictor = predictor or build_predictor(entry.predictor, config.predictor_split, config.predictor_checkpoint)
     social = SocialPlanner(predictor, config.social or entry.social, seed=seed)
     return WaypointController(_local(config), dt, SocialSource(social))
@@ -270,18 +272,23 @@ def planner_social_config(name: str) -> SocialPlannerConfig:
     return PLANNERS[name].social
 
 
-def with_overrides(config: StackConfig, values: dict[str, dict]) -> StackConfig:
+_Config = TypeVar("_Config", bound=StackConfig)
+
+
+def with_overrides(config: _Config, values: dict[str, dict]) -> _Config:
     """``config`` with ``--set`` values applied on top of the planner's own local and social
     configs (``values`` by section: ``local``, ``timed`` (the local planner's time-aware
     part), ``social``, ``spacetime``, ``detector``)."""
-    name, local, social, timed = config.planner, values.get("local"), values.get("social"), values.get("timed")
-    if local or timed:
-        base = config.local or planner_local_config(name)
-        if timed and base.time_aware is None:
-            raise GroupnavError(f"--set timed.*: planner {name!r} drives with CMU's local planner, which has no "
-                                "time-aware part (direct-timed is direct with it)")
-        local = replace(base, **(local or {}), **({"time_aware": replace(base.time_aware, **timed)} if timed else {}))
-    return replace(config, local=local or config.local,
+    name, social, timed = config.planner, values.get("social"), values.get("timed")
+    local = config.local
+    if values.get("local") or timed:
+        local = replace(config.local or planner_local_config(name), **values.get("local", {}))
+        if timed:
+            if local.time_aware is None:
+                raise GroupnavError(f"--set timed.*: planner {name!r} drives with CMU's local planner, which has no "
+                                    "time-aware part (direct-timed is direct with it)")
+            local = replace(local, time_aware=replace(local.time_aware, **timed))
+    return replace(config, local=local,
                    social=replace(config.social or planner_social_config(name), **social) if social else config.social,
                    spacetime=replace(config.spacetime, **values.get("spacetime", {})),
                    detector=replace(config.detector, **values.get("detector", {})))

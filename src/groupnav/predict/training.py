@@ -15,6 +15,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from importlib import resources
 from pathlib import Path
@@ -131,7 +132,7 @@ def _recipe(path: str | os.PathLike) -> Path:
     return _recipes_dir() / f"{path}.toml"
 
 
-def load_train_config(path: str | os.PathLike | None = None, overrides: list[str] = (), **explicit) -> TrainConfig:
+def load_train_config(path: str | os.PathLike | None = None, overrides: Sequence[str] = (), **explicit) -> TrainConfig:
     """Defaults, then the TOML file (top-level keys; ``[network]`` for architecture, or
     ``[model]`` in a file that leaves the model's name to the command line), then ``--set
     key=value`` overrides (``model.key=value`` for architecture), then explicit flags."""

@@ -207,6 +207,12 @@ class LocalPlanner:
             return self._plan_static(obstacles, score, goal_dist, candidates)
         return self._plan_static(self._near(obstacles), score, goal_dist, candidates)
 
+    @property
+    def _timed(self) -> TimeAwareConfig:
+        """The time-aware part, on the paths that run only with it."""
+        assert self.config.time_aware is not None
+        return self.config.time_aware
+
     def _near(self, points: np.ndarray) -> np.ndarray:
         """The points within reach of any path, thinned to one per voxel."""
         c = self.config
@@ -227,7 +233,7 @@ class LocalPlanner:
         grid lookups of one scale serve every cap. With group space and no path clear of it,
         the same again clear of the people only: passing between members of a group is
         better than coming near anyone."""
-        c, t = self.config, self.config.time_aware
+        c, t = self.config, self._timed
         first = None
         for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
             include = np.arange(scene.timed) < upto
@@ -251,7 +257,7 @@ class LocalPlanner:
         """The scan without walkers, the walkers' predicted discs and the predicted group space
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
         at each of people_speeds and 0 (stopping)."""
-        c, t = self.config, self.config.time_aware
+        c, t = self.config, self._timed
         # stopping covers least: it widens no window's reach (people_speeds falls, so a 0 there is last)
         caps = t.people_speeds if t.people_speeds[-1] == 0 else (*t.people_speeds, 0.0)
         steps, walkers = self._constant_velocity(pos[walking], vel[walking], t.people_horizon)
@@ -287,7 +293,7 @@ class LocalPlanner:
         distance of clearance + people_radius (what blocking keeps) is enough: among choices
         that keep it, or tie, the better score wins, then the faster cap and the larger scale.
         None when the scan blocks every path."""
-        c, t, lib = self.config, self.config.time_aware, self.library
+        c, t, lib = self.config, self._timed, self.library
         walkers = scene.walkers[:, 1:]  # (K, S, 2); the present is the same for every choice
         times = np.arange(1, walkers.shape[1] + 1) * t.people_step
         enough = c.library.clearance + t.people_radius
@@ -316,8 +322,8 @@ class LocalPlanner:
                     best_key, best = key, (cap, scale, int(rot_index), int(group))
         if best is None:
             return None
-        cap, scale, rot_index, group = best
-        return replace(self._segment(rot_index, group, scene.crop, scale, scene.candidates, 0), speed_cap=float(cap))
+        cap, scale, best_rot, best_group = best
+        return replace(self._segment(best_rot, best_group, scene.crop, scale, scene.candidates, 0), speed_cap=float(cap))
 
     def _plan_static(self, obstacles, score, goal_dist, candidates) -> LocalPlan:
         c = self.config
@@ -335,7 +341,7 @@ class LocalPlanner:
     def _disc_points(self, centres: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points of every walker's disc at each of ``centres`` (K, S, 2), at time ``steps``
         (S,) in people_step (centre and six on the rim), and the time step of each point."""
-        ring = self.config.time_aware.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
+        ring = self._timed.people_radius * np.exp(1j * np.linspace(0, 2 * np.pi, 6, endpoint=False))
         offsets = np.concatenate([[0.0], ring])
         disc = centres[..., None, :] + np.stack([offsets.real, offsets.imag], -1)  # (K, S, 7, 2)
         return disc.reshape(-1, 2), np.broadcast_to(steps[None, :, None], disc.shape[:3]).ravel()
@@ -343,7 +349,7 @@ class LocalPlanner:
     def _constant_velocity(self, pos: np.ndarray, vel: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
         """The time steps (S,) every people_step up to ``horizon`` and where each of ``pos``
         (K, 2) is then at ``vel`` (K, S, 2)."""
-        step = self.config.time_aware.people_step
+        step = self._timed.people_step
         steps = np.arange(int(horizon / step + 1e-9) + 1)
         return steps, pos[:, None] + vel[:, None] * (steps * step)[None, :, None]
 
@@ -351,7 +357,7 @@ class LocalPlanner:
                                ) -> tuple[np.ndarray, np.ndarray]:
         """Points along the segment between the two of each pair every people_step up to
         group_space_horizon, both predicted at constant velocity, and the time step of each."""
-        t = self.config.time_aware
+        t = self._timed
         steps, at = self._constant_velocity(pos, vel, t.group_space_horizon)
         points, seg, _ = points_along(at[pairs[:, 0]].reshape(-1, 2), at[pairs[:, 1]].reshape(-1, 2),
                                       t.group_space_spacing)
@@ -360,7 +366,7 @@ class LocalPlanner:
     def _covered(self, times: np.ndarray, cap: float) -> np.ndarray:
         """Arc length (m) the robot covers by ``times`` going from its present (commanded)
         speed to ``cap`` at people_accel."""
-        accel = self.config.time_aware.people_accel
+        accel = self._timed.people_accel
         ramp = min(abs(cap - self.speed) / accel, float(times.max(initial=0.0)))  # s until at cap
         speed_then = self.speed + np.sign(cap - self.speed) * accel * np.minimum(times, ramp)
         return np.where(times <= ramp, (self.speed + speed_then) / 2 * times,
@@ -418,7 +424,7 @@ class LocalPlanner:
     def _timed_window(self, covered, crop, scale) -> tuple[np.ndarray, np.ndarray]:
         """Per timed point, the window of first-contact arcs (arc_resolution units, inclusive)
         about the arc the robot has ``covered`` (m) by the point's time."""
-        c, t = self.config, self.config.time_aware
+        c, t = self.config, self._timed
         unit = scale * c.library.arc_resolution
         before = max(t.people_arc_before, 2 * c.library.clearance * scale)
         lo = np.floor(np.maximum(covered - before, 0.0) / unit)
