@@ -27,9 +27,28 @@ def test_svm_temporal_eval_and_train(synthetic_groups_dir: Path, tmp_path: Path,
     result = json.loads(capsys.readouterr().out)
     assert result["model"] == "svm" and "training" in result
     out = tmp_path / "m.npz"
-    assert main(["groups", "train", "--out", str(out), "--json", *args]) == 0
-    assert json.loads(capsys.readouterr().out)["support_vectors"] > 0
-    assert out.is_file()
+    assert main(["groups", "train", "--out", str(out), "--leave-out", "zara01", "--json", *args]) == 0
+    trained = json.loads(capsys.readouterr().out)
+    assert trained["support_vectors"] > 0 and out.is_file()
+    assert trained["left_out"] == "zara01" and trained["split"] == "zara1" and "zara01" not in trained["trained_on"]
+
+
+def test_train_refuses_existing_output_and_the_shipped_folder(synthetic_groups_dir: Path, tmp_path: Path, capsys):
+    from groupnav.groups.model import MODELS_DIR
+
+    args = ["--data-dir", str(synthetic_groups_dir), "--n-pairs", "200"]
+    out = tmp_path / "m.npz"
+    out.write_bytes(b"keep me")
+    assert main(["groups", "train", "--out", str(out), *args]) == 2
+    assert f"--out {out} exists; pass --force" in capsys.readouterr().err
+    assert out.read_bytes() == b"keep me"
+    assert main(["groups", "train", "--out", str(out), "--force", *args]) == 0
+    assert out.read_bytes() != b"keep me"
+    shipped = MODELS_DIR / "svm_default.npz"
+    before = shipped.read_bytes()
+    assert main(["groups", "train", "--out", str(shipped), "--force", *args]) == 2
+    assert "refusing to write into the package's shipped models folder" in capsys.readouterr().err
+    assert shipped.read_bytes() == before
 
 
 def test_bad_label_file_exits_2(synthetic_groups_dir: Path, capsys):
@@ -48,3 +67,12 @@ def test_settings_out_of_range_exit_2(synthetic_groups_dir: Path, capsys):
     assert "groups.n_pairs must be > 0, got -5" in capsys.readouterr().err
     assert main(["groups", "train", "--n-pairs", "3", *args]) == 2  # a few pairs per sequence, none of them in a group
     assert "leave none of a class in some sequence" in capsys.readouterr().err
+
+
+def test_eval_of_the_shipped_split_models(synthetic_groups_dir: Path, capsys):
+    args = ["--data-dir", str(synthetic_groups_dir)]
+    assert main(["groups", "eval", "--model", "shipped", "--json", *args]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert {seq: m["left_out"] for seq, m in result["training"].items()} == {s: s for s in SEQUENCES}
+    assert main(["groups", "eval", "--model", "shipped", "--protocol", "temporal", *args]) == 2
+    assert "use --protocol loso" in capsys.readouterr().err

@@ -67,3 +67,30 @@ def test_shipped_model_loads():
     model = default_model()
     assert model.kernel == "rbf" and len(model.support_vectors) > 0
     assert model.meta["trained_on"] == ["eth", "hotel", "zara01", "zara02", "students03"]
+
+
+def test_load_names_the_file_for_bad_metadata_and_nan_weights(tmp_path: Path):
+    xs, ys = parts(2)
+    good = tmp_path / "good.npz"
+    fit_classifier(xs, ys, SMALL).save(good)
+    fields = dict(np.load(good, allow_pickle=False))
+    cases = {"meta.npz": dict(fields, meta=np.array("{not json")),
+             "list.npz": dict(fields, meta=np.array("[1, 2]")),
+             "nan.npz": dict(fields, dual_coef=np.full_like(fields["dual_coef"], np.nan))}
+    messages = {"meta.npz": "metadata is not valid JSON", "list.npz": "must be a JSON object", "nan.npz": "NaN or inf"}
+    for name, arrays in cases.items():
+        np.savez(tmp_path / name, **arrays)
+        with pytest.raises(GroupnavError, match=f"{name}: .*{messages[name]}"):
+            PairClassifier.load(tmp_path / name)
+
+
+def test_shipped_split_models_never_saw_their_test_scene():
+    from groupnav.groups.data import SEQUENCES, SPLIT_SEQUENCE
+    from groupnav.groups.model import split_model
+
+    for split, sequence in SPLIT_SEQUENCE.items():
+        meta = split_model(split).meta
+        assert meta["left_out"] == sequence and meta["split"] == split
+        assert meta["trained_on"] == [s for s in SEQUENCES if s != sequence]
+    with pytest.raises(GroupnavError, match="no group model for split 'mars'"):
+        split_model("mars")

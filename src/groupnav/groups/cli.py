@@ -9,9 +9,10 @@ from pathlib import Path
 
 from groupnav.cli import checked_type, seed_arg
 from groupnav.data.paths import data_subdir
-from groupnav.groups.data import SEQUENCES, load_sequences
+from groupnav.errors import GroupnavError
+from groupnav.groups.data import SEQUENCES, SPLIT_SEQUENCE, load_sequences
 from groupnav.groups.evaluate import METRICS, MODELS, PROTOCOLS, EvalConfig, evaluate, statistics
-from groupnav.groups.model import DEFAULT_MODEL_PATH, PairClassifier
+from groupnav.groups.model import DEFAULT_MODEL_PATH, MODELS_DIR, PairClassifier
 from groupnav.groups.train import TrainConfig, fit_classifier
 from groupnav.groups.pairs import sequence_pair_frames
 from groupnav.report import markdown_table, print_json
@@ -48,14 +49,27 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_out(args: argparse.Namespace) -> Path:
+    """The model file to write: never the package's shipped folder, never an existing file without --force."""
+    out = args.out or Path("runs/groups") / (f"svm_without_{args.leave_out}.npz" if args.leave_out else "svm_all.npz")
+    if out.resolve().parent == MODELS_DIR.resolve():
+        raise GroupnavError(f"--out {out}: refusing to write into the package's shipped models folder {MODELS_DIR}; "
+                            "write elsewhere and copy the file in deliberately (docs/groups.md)")
+    if out.exists() and not args.force:
+        raise GroupnavError(f"--out {out} exists; pass --force to overwrite it")
+    return out
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
+    out = _train_out(args)
     sequences = _load(args)
-    pfs = [sequence_pair_frames(s) for s in sequences.values()]
-    model = fit_classifier(
-        [p.features for p in pfs], [p.label for p in pfs], _train_config(args),
-        meta={"trained_on": list(sequences)},
-    )
-    path = model.save(args.out)
+    names = [n for n in sequences if n != args.leave_out]
+    pfs = [sequence_pair_frames(sequences[n]) for n in names]
+    meta = {"trained_on": names}
+    if args.leave_out:
+        meta.update(left_out=args.leave_out, split=next(k for k, v in SPLIT_SEQUENCE.items() if v == args.leave_out))
+    model = fit_classifier([p.features for p in pfs], [p.label for p in pfs], _train_config(args), meta=meta)
+    path = model.save(out)
     if args.json:
         print_json(dict(model.meta, path=str(path), support_vectors=len(model.support_vectors), gamma=model.gamma))
         return 0
@@ -99,22 +113,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("eval", help=f"evaluate a classifier on {', '.join(SEQUENCES)}")
     p.add_argument("--protocol", choices=PROTOCOLS, default="loso", help="default %(default)s")
-    p.add_argument("--model", choices=MODELS, default="svm", help="default %(default)s")
+    p.add_argument("--model", choices=MODELS, default="svm",
+                   help="svm: train one per test sequence; shipped: the shipped per-split models (loso only); "
+                        "spencer (default %(default)s)")
     p.add_argument("--threshold", type=_probability, default=0.5, help="link pairs with p >= this (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     _common(p)
     _training(p)
     p.set_defaults(func=_cmd_eval)
 
-    p = sub.add_parser("train", help="train the SVM on all five sequences and save it")
-    p.add_argument("--out", type=Path, default=DEFAULT_MODEL_PATH, help="model file (default: the shipped model)")
+    p = sub.add_parser("train", help="train the SVM on the labelled sequences (all five, or all but one) and save it")
+    p.add_argument("--leave-out", choices=SEQUENCES,
+                   help="train without this sequence (the model of the prediction split whose test scene it is)")
+    p.add_argument("--out", type=Path, help="model file (default runs/groups/svm_all.npz or svm_without_SEQ.npz; "
+                                           "never the package's models folder)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out")
     p.add_argument("--json", action="store_true", help="print the chosen hyperparameters as JSON")
     _common(p)
     _training(p)
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("stats", help="fraction of pedestrians in groups, labelled and predicted")
-    p.add_argument("--model", choices=MODELS, default="svm", help="default %(default)s")
+    p.add_argument("--model", choices=("svm", "spencer"), default="svm", help="default %(default)s")
     p.add_argument("--model-path", type=Path, default=DEFAULT_MODEL_PATH, help="SVM model file (default: shipped)")
     p.add_argument("--threshold", type=_probability, default=0.5, help="default %(default)s")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")

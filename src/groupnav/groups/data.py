@@ -17,6 +17,9 @@ from scipy.cluster.hierarchy import DisjointSet
 from groupnav.errors import DataFormatError, GroupnavError
 
 SEQUENCES = ("eth", "hotel", "zara01", "zara02", "students03")
+# The labelled sequence behind each ETH/UCY leave-one-out split's test scene (UNIV's other
+# test file, students001, has no labels).
+SPLIT_SEQUENCE = {"eth": "eth", "hotel": "hotel", "univ": "students03", "zara1": "zara01", "zara2": "zara02"}
 STEP_S = 0.4  # annotation interval of every sequence (info.txt of ETH/HOTEL; UCY at 2.5 Hz)
 OBSMAT_COLUMNS = 8  # frame id x z y vx vz vy
 

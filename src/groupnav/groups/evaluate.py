@@ -16,15 +16,15 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from groupnav.errors import GroupnavError
-from groupnav.groups.data import LabelledSequence
+from groupnav.groups.data import SPLIT_SEQUENCE, LabelledSequence
 from groupnav.groups.metrics import group_correctness, group_mitre, pairwise_prf
-from groupnav.groups.model import PairClassifier
+from groupnav.groups.model import PairClassifier, split_model
 from groupnav.groups.pairs import PairFrames, sequence_pair_frames
 from groupnav.groups.spencer import spencer_proba
 from groupnav.groups.train import TrainConfig, fit_classifier
 
 PROTOCOLS = ("loso", "temporal")
-MODELS = ("spencer", "svm")
+MODELS = ("spencer", "svm", "shipped")
 METRICS = ("pair_frame", "window_pairwise", "group_mitre", "correctness_1", "correctness_2_3")
 
 
@@ -104,6 +104,9 @@ def evaluate(
         raise GroupnavError(f"unknown protocol {protocol!r}; valid: {', '.join(PROTOCOLS)}")
     if model not in MODELS:
         raise GroupnavError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
+    if model == "shipped" and protocol != "loso":
+        raise GroupnavError("the shipped per-split models are leave-one-sequence-out models: use --protocol loso")
+    split_of = {seq: split for split, seq in SPLIT_SEQUENCE.items()}
     pfs = {name: sequence_pair_frames(seq) for name, seq in sequences.items()}
     results, models = {}, {}
     for name, seq in sequences.items():
@@ -112,6 +115,10 @@ def evaluate(
         samples = np.ones(n_t, bool) if protocol == "loso" else np.arange(n_t) >= n_t // 2
         if model == "spencer":
             proba = spencer_proba(pf.spencer)
+        elif model == "shipped":
+            clf = split_model(split_of[name])
+            models[name] = clf.meta
+            proba = clf.predict_proba(pf.features)
         else:
             if protocol == "loso":
                 parts = [pfs[k] for k in sequences if k != name]

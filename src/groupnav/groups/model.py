@@ -8,6 +8,8 @@ so inference does not need scikit-learn objects.
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -16,9 +18,11 @@ import numpy as np
 from scipy.special import expit
 
 from groupnav.errors import GroupnavError
+from groupnav.groups.data import SPLIT_SEQUENCE
 from groupnav.groups.features import FEATURE_NAMES, FeatureConfig
 
-DEFAULT_MODEL_PATH = Path(__file__).parent / "models" / "svm_default.npz"
+MODELS_DIR = Path(__file__).parent / "models"
+DEFAULT_MODEL_PATH = MODELS_DIR / "svm_default.npz"
 FORMAT_VERSION = 1
 _ARRAYS = ("mean", "scale", "support_vectors", "dual_coef")
 _SCALARS = ("intercept", "gamma", "platt_a", "platt_b", "gate_distance", "dt", "heading_speed")
@@ -83,14 +87,22 @@ class PairClassifier:
         return p.reshape(features.shape[:-1])
 
     def save(self, path: str | Path) -> Path:
+        """Write atomically (temporary file, then rename): an interrupted save leaves no half model."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         meta = dict(self.meta, format_version=FORMAT_VERSION, kernel=self.kernel,
                     feature_names=list(self.feature_names))
         arrays = {name: np.asarray(getattr(self, name), dtype=float) for name in _ARRAYS}
         scalars = {name: np.float64(getattr(self, name)) for name in _SCALARS}
-        with open(path, "wb") as fh:
-            np.savez_compressed(fh, **arrays, **scalars, meta=np.array(json.dumps(meta)))
+        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, **arrays, **scalars, meta=np.array(json.dumps(meta)))
+            os.chmod(tmp, 0o644)  # mkstemp makes it private; a model is meant to be shared
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
         return path
 
     @classmethod
@@ -107,7 +119,12 @@ class PairClassifier:
         missing = [k for k in (*_ARRAYS, *_SCALARS, "meta") if k not in fields]
         if missing:
             raise GroupnavError(f"{path}: group model lacks field(s) {', '.join(missing)}")
-        meta = json.loads(str(fields["meta"]))
+        try:
+            meta = json.loads(str(fields["meta"]))
+        except json.JSONDecodeError as exc:
+            raise GroupnavError(f"{path}: group model metadata is not valid JSON ({exc})") from None
+        if not isinstance(meta, dict) or not isinstance(meta.get("feature_names"), list) or "kernel" not in meta:
+            raise GroupnavError(f"{path}: group model metadata must be a JSON object with 'feature_names' and 'kernel'")
         if meta.get("format_version") != FORMAT_VERSION:
             raise GroupnavError(f"{path}: model format {meta.get('format_version')}, expected {FORMAT_VERSION}")
         names = tuple(meta.pop("feature_names"))
@@ -117,6 +134,9 @@ class PairClassifier:
         n_f = len(FEATURE_NAMES)
         if sv.ndim != 2 or sv.shape[1] != n_f or dual.shape != (len(sv),) or fields["mean"].shape != (n_f,):
             raise GroupnavError(f"{path}: inconsistent array shapes in group model")
+        bad = [k for k in (*_ARRAYS, *_SCALARS) if not np.isfinite(fields[k].astype(float)).all()]
+        if bad:
+            raise GroupnavError(f"{path}: group model has non-finite values (NaN or inf) in {', '.join(bad)}")
         meta.pop("format_version")
         kernel = meta.pop("kernel")
         return cls(
@@ -128,12 +148,32 @@ class PairClassifier:
         )
 
 
-_default: PairClassifier | None = None
+_loaded: dict[Path, PairClassifier] = {}
+
+
+def _shipped(path: Path) -> PairClassifier:
+    if path not in _loaded:
+        _loaded[path] = PairClassifier.load(path)
+    return _loaded[path]
 
 
 def default_model() -> PairClassifier:
-    """The shipped model (trained on all five labelled sequences), loaded once."""
-    global _default
-    if _default is None:
-        _default = PairClassifier.load(DEFAULT_MODEL_PATH)
-    return _default
+    """The shipped model trained on all five labelled sequences (the navigation stack's), loaded once."""
+    return _shipped(DEFAULT_MODEL_PATH)
+
+
+def split_model_path(split: str) -> Path:
+    """The shipped model of a leave-one-out prediction split, trained without its test scene."""
+    if split not in SPLIT_SEQUENCE:
+        raise GroupnavError(f"no group model for split {split!r}; valid: {', '.join(SPLIT_SEQUENCE)}")
+    return MODELS_DIR / f"svm_{split}.npz"
+
+
+def split_model(split: str) -> PairClassifier:
+    """``split_model_path(split)``, loaded once; it never saw ``SPLIT_SEQUENCE[split]``."""
+    path = split_model_path(split)
+    model = _shipped(path)
+    if model.meta.get("left_out") != SPLIT_SEQUENCE[split]:
+        raise GroupnavError(f"{path}: trained on {model.meta.get('trained_on')}, not leaving out "
+                            f"{SPLIT_SEQUENCE[split]} (the test scene of split {split!r})")
+    return model
