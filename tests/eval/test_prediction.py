@@ -1,7 +1,14 @@
 import numpy as np
 import pytest
 
-from groupnav.eval.prediction import ErrorSums, average_over_splits, error_sums
+from groupnav.eval.prediction import (
+    KDE_LOG_DENSITY_FLOOR,
+    ErrorSums,
+    average_over_splits,
+    error_sums,
+    kde_log_density,
+    kde_nll_sum,
+)
 
 
 def test_scene_min_and_per_ped_differ_on_hand_made_case():
@@ -76,7 +83,9 @@ def test_group_pooling_predictors_get_flags_at_each_files_real_step(tmp_path, mo
     windows = load_windows([path], WindowConfig(obs_len=4, pred_len=4))
     steps, seen = [], []
     real = neural.same_group_flags
-    monkeypatch.setattr(neural, "same_group_flags", lambda obs, mask, dt=None: steps.append(dt) or real(obs, mask, dt))
+    models = []
+    monkeypatch.setattr(neural, "same_group_flags",
+                        lambda obs, mask, dt=None, model=None: steps.append(dt) or models.append(model) or real(obs, mask, dt, model))
 
     class Recorder:
         name, stochastic, uses_groups = "recorder", False, True
@@ -88,7 +97,63 @@ def test_group_pooling_predictors_get_flags_at_each_files_real_step(tmp_path, mo
     evaluate_predictor(Recorder(), windows, num_samples=1)
     assert seen[0] is not None and seen[0].shape == (windows.num_windows, 2, 2)
     assert steps and all(abs(dt - 10 / 15) < 1e-9 for dt in steps)
+    from groupnav.groups.model import split_model
+
+    evaluate_predictor(Recorder(), windows, num_samples=1, group_model=split_model("eth"))
+    assert models[0] is None and models[-1] is split_model("eth")  # default: the all-five model; else the one given
 
 
 def test_errors_over_no_pedestrian_are_undefined_not_zero():
     assert all(np.isnan(v) for r in ErrorSums().means().values() for v in r.values())
+
+
+def test_kde_log_density_is_scipys_gaussian_kde():
+    from scipy.stats import gaussian_kde
+
+    rng = np.random.default_rng(0)
+    samples = rng.normal(size=(20, 3, 2)) * [0.5, 0.2] + [1.0, -2.0]  # K = 20 at 3 points
+    truth = rng.normal(size=(3, 2))
+    ours = kde_log_density(samples, truth, variance_floor=0.0)
+    ref = [gaussian_kde(samples[:, i].T).logpdf(truth[i])[0] for i in range(3)]  # Scott's rule
+    np.testing.assert_allclose(ours, ref, rtol=1e-10)
+
+
+def test_kde_log_density_analytic_cross():
+    # four samples at (±a, 0), (0, ±a): covariance (ddof 1) 2a²/3 · I, Scott's factor² 4^(-1/3);
+    # at the centre every kernel is at squared Mahalanobis distance a² / h² with h² = 4^(-1/3) · 2a²/3
+    a = 0.3
+    samples = np.array([[a, 0.0], [-a, 0.0], [0.0, a], [0.0, -a]])
+    h2 = 4 ** (-1 / 3) * 2 * a**2 / 3
+    expected = -a**2 / (2 * h2) - np.log(2 * np.pi * h2)
+    assert abs(kde_log_density(samples, np.zeros(2), variance_floor=0.0) - expected) < 1e-12
+
+
+def test_kde_nll_at_the_truth_and_far_away():
+    future = np.zeros((1, 2, 3, 2))  # one window, two pedestrians, three steps
+    mask = np.array([[True, False]])  # the padded slot is ignored
+    rng = np.random.default_rng(1)
+    spread = rng.normal(scale=0.1, size=(20, 1, 2, 3, 2))
+    near, far = kde_nll_sum(spread, future, mask), kde_nll_sum(spread + 50.0, future, mask)
+    assert far == -KDE_LOG_DENSITY_FLOOR  # every step at the floor: 20 nats
+    assert near < 0 < far  # a 10 cm cloud around the truth has density > 1 per m²
+    collapsed = kde_nll_sum(np.zeros((20, 1, 2, 3, 2)), future, mask)  # all samples on the truth: the variance floor
+    assert abs(collapsed - np.log(2 * np.pi * 1e-6)) < 1e-9
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        kde_log_density(spread[:1], future)
+
+
+def test_kde_is_summed_over_chunks_for_stochastic_predictors_only(tmp_path):
+    from groupnav.data.windows import WindowConfig, load_windows
+    from groupnav.eval.prediction import evaluate_predictor
+    from groupnav.predict.baselines import ConstantVelocityPredictor, NoisyHeadingCVPredictor
+
+    lines = [f"{10 * f} {p} {0.4 * f + 0.1 * p * f / 10} {0.7 * p}" for f in range(30) for p in (1, 2, 3)]
+    path = tmp_path / "scene.txt"
+    path.write_text("\n".join(lines) + "\n")
+    windows = load_windows([path], WindowConfig(obs_len=4, pred_len=4))
+    assert evaluate_predictor(ConstantVelocityPredictor(), windows, 20, kde=True).kde_nll() is None
+    for chunk in (256, 1):  # one chunk or one window at a time: every pedestrian counted once
+        sums = evaluate_predictor(NoisyHeadingCVPredictor(), windows, 20, rng=np.random.default_rng(0), kde=True,
+                                  chunk_windows=chunk)
+        assert sums.kde_peds == sums.peds == windows.mask.sum() and np.isfinite(sums.kde_nll())
+    assert evaluate_predictor(NoisyHeadingCVPredictor(), windows, 20, rng=np.random.default_rng(0)).kde_nll() is None

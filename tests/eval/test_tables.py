@@ -2,7 +2,8 @@
 
 
 def test_group_percentages_follow_the_labelled_sequences(data_root, groups_dir):
-    from groupnav.eval.tables import SPLIT_SEQUENCE, group_percentages
+    from groupnav.eval.tables import group_percentages
+    from groupnav.groups.data import SPLIT_SEQUENCE
 
     pct = group_percentages(data_root)
     assert set(pct) == {*SPLIT_SEQUENCE, "avg"}

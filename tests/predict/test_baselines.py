@@ -60,3 +60,26 @@ def test_evaluate_predictor_on_windows(tmp_path):
 def test_unknown_model_lists_valid():
     with pytest.raises(GroupnavError, match="valid: linear, cv, cv-s"):
         build_predictor("sgan-xyz")
+
+
+def test_cv_s_noise_is_tuned_on_the_windows_it_is_given(tmp_path):
+    from groupnav.data.windows import WindowConfig, load_windows
+    from groupnav.predict.baselines import tune_heading_noise
+
+    def windows(turn_deg):  # walkers along x that turn by turn_deg once observation ends
+        rows = []
+        for p in range(4):
+            pos, heading = np.array([0.0, 2.0 * p]), 0.0
+            for f in range(16):
+                if f == 8:
+                    heading = np.deg2rad(turn_deg) * (1 if p % 2 else -1)
+                pos = pos + 0.5 * np.array([np.cos(heading), np.sin(heading)])
+                rows.append(f"{10 * f}\t{p}\t{pos[0]:.4f}\t{pos[1]:.4f}\n")
+        path = tmp_path / f"turn{turn_deg}.txt"
+        path.write_text("".join(rows))
+        return load_windows([path], WindowConfig(obs_len=8, pred_len=8))
+
+    best, scores = tune_heading_noise(windows(0))
+    assert best == 2.0 and scores[2.0] < scores[40.0]  # straight walkers: the least noise wins
+    best, _ = tune_heading_noise(windows(30))
+    assert 15.0 <= best <= 40.0  # a 30° turn needs samples that far out

@@ -98,3 +98,42 @@ def test_windows_longer_than_every_track_are_refused(tiny_root, capsys):
     """The tiny scenes' walkers live 20 frames: no window of 8 + 30 exists."""
     code = main(["predict", "eval", "--model", "cv", "--split", "eth", "--data-dir", str(tiny_root), "--pred-len", "30"])
     assert code == 2 and "split(s) eth: no test window of 38 consecutive frames" in capsys.readouterr().err
+
+
+def test_train_into_a_run_folder_needs_resume_or_force(tiny_root, tmp_path, capsys):
+    args = ["predict", "train", "--model", "sgan", "--split", "eth", "--data-dir", str(tiny_root), "--out",
+            str(tmp_path / "run"), "--set", "epochs=1", "--set", "batch_size=8", "--set", "best_k=2", "--json"]
+    assert main(args) == 0
+    capsys.readouterr()
+    log = tmp_path / "run" / "log.jsonl"
+    before = log.read_text()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f"--out {tmp_path / 'run'} already holds a run (best.pt, last.pt, log.jsonl)" in err and "--force" in err
+    assert log.read_text() == before
+    assert main([*args, "--force"]) == 0
+    assert log.read_text().count("\n") == before.count("\n")  # a fresh log, not an appended one
+
+
+def test_bad_checkpoints_are_one_line_errors_naming_the_file(tiny_root, tmp_path, capsys):
+    out = tmp_path / "run"
+    train(quick_config(epochs=1), out, data_dir=tiny_root, progress=False)
+    state = torch.load(out / "best.pt", weights_only=True)
+    first = next(iter(state["generator"]))
+    broken = {
+        "nokeys.pt": {k: v for k, v in state.items() if k != "model_config"},
+        "shape.pt": {**state, "generator": {**state["generator"], first: torch.zeros(3, 3)}},
+        "missing.pt": {**state, "generator": {k: v for k, v in state["generator"].items() if k != first}},
+        "nan.pt": {**state, "generator": {**state["generator"], first: torch.full_like(state["generator"][first], float("nan"))}},
+        "protocol.pt": {**state, "data_protocol": {**state["data_protocol"], "pred_len": 12}},
+    }
+    expected = {"nokeys.pt": "lacks model_config", "shape.pt": "size mismatch for " + first,
+                "missing.pt": "Missing key(s)", "nan.pt": "non-finite (NaN or inf) weights in " + first,
+                "protocol.pt": "another data protocol: pred_len=12 (expected 8)"}
+    for name, content in broken.items():
+        torch.save(content, tmp_path / name)
+        code = main(["predict", "eval", "--model", "sgan", "--split", "eth", "--data-dir", str(tiny_root),
+                     "--checkpoint", str(tmp_path / name)])
+        err = capsys.readouterr().err
+        assert code == 2 and str(tmp_path / name) in err and expected[name] in err, (name, err)
+        assert len(err.strip().splitlines()) == 1

@@ -9,25 +9,35 @@ Three reductions over the K samples, all reported (design.md §2):
 
 Errors are accumulated as sums so that chunks, files and splits combine exactly;
 the figure is the mean over all test pedestrians (ADE also over the steps).
+
+Best-of-K rewards spread and K = 1 rewards collapse; ``kde_nll`` judges the K samples
+as a distribution (``kde_log_density``, as Trajectron++ reports it).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.special import logsumexp
 
 REDUCTIONS = ("k1", "scene_min", "per_ped")
+KDE_LOG_DENSITY_FLOOR = -20.0  # Trajectron++'s lower bound on log p: one hopeless step costs at most 20 nats
+KDE_VARIANCE_FLOOR = 1e-6  # m², added to the kernel covariance: identical samples (a standing walker's CV-S) stay defined
 
 
 @dataclass
 class ErrorSums:
-    """Summed ADE and FDE per reduction, and how many pedestrians they cover."""
+    """Summed ADE and FDE per reduction, and how many pedestrians they cover; ``kde`` sums
+    each pedestrian's KDE NLL over ``kde_peds`` pedestrians (0 when not computed)."""
 
     peds: int = 0
     sequences: int = 0
     ade: dict[str, float] = field(default_factory=lambda: dict.fromkeys(REDUCTIONS, 0.0))
     fde: dict[str, float] = field(default_factory=lambda: dict.fromkeys(REDUCTIONS, 0.0))
+    kde: float = 0.0
+    kde_peds: int = 0
 
     def __iadd__(self, other: "ErrorSums") -> "ErrorSums":
         self.peds += other.peds
@@ -35,7 +45,13 @@ class ErrorSums:
         for r in REDUCTIONS:
             self.ade[r] += other.ade[r]
             self.fde[r] += other.fde[r]
+        self.kde += other.kde
+        self.kde_peds += other.kde_peds
         return self
+
+    def kde_nll(self) -> float | None:
+        """Mean KDE NLL (nats) over the pedestrians, None where it was not computed."""
+        return self.kde / self.kde_peds if self.kde_peds else None
 
     def means(self) -> dict[str, dict[str, float]]:
         """``{"k1": {"ade", "fde"}, "scene_min": {...}, "per_ped": {...}}`` in metres (NaN over
@@ -69,6 +85,38 @@ def error_sums(samples: np.ndarray, future: np.ndarray, mask: np.ndarray) -> Err
     return sums
 
 
+def kde_log_density(
+    samples: np.ndarray, future: np.ndarray, variance_floor: float = KDE_VARIANCE_FLOOR
+) -> np.ndarray:
+    """log p of the truth under a Gaussian KDE of the K samples, per pedestrian and step.
+
+    ``samples`` (K, ..., 2), ``future`` (..., 2); returns (...). For each point the kernel
+    covariance is scipy's ``gaussian_kde`` with Scott's rule: the samples' covariance
+    (ddof 1) times K^(−1/3) (Scott's factor K^(−1/(d+4)) squared, d = 2), plus
+    ``variance_floor`` · I; p is the mean of the K kernels at the truth.
+    """
+    k = samples.shape[0]
+    if k < 2:
+        raise ValueError("a KDE needs at least 2 samples")
+    centred = samples - samples.mean(axis=0)
+    scale = k ** (-1.0 / 3.0) / (k - 1)
+    sxx = (centred[..., 0] ** 2).sum(0) * scale + variance_floor
+    syy = (centred[..., 1] ** 2).sum(0) * scale + variance_floor
+    sxy = (centred[..., 0] * centred[..., 1]).sum(0) * scale
+    det = sxx * syy - sxy**2
+    d = future[None] - samples
+    # Mahalanobis distance with the analytic inverse of the 2 × 2 kernel covariance
+    q = (syy * d[..., 0] ** 2 - 2 * sxy * d[..., 0] * d[..., 1] + sxx * d[..., 1] ** 2) / det
+    return logsumexp(-0.5 * q, axis=0) - np.log(k) - np.log(2 * np.pi) - 0.5 * np.log(det)
+
+
+def kde_nll_sum(samples: np.ndarray, future: np.ndarray, mask: np.ndarray) -> float:
+    """Σ over real pedestrians of −mean over steps of max(log p, ``KDE_LOG_DENSITY_FLOOR``)
+    (Trajectron++'s ``compute_kde_nll`` per pedestrian); shapes as ``displacement_errors``."""
+    log_p = kde_log_density(samples[:, mask], future[mask])  # (P, T)
+    return float(-np.maximum(log_p, KDE_LOG_DENSITY_FLOOR).mean(axis=-1).sum())
+
+
 def average_over_splits(per_split: dict[str, dict[str, dict[str, float]]]) -> dict[str, dict[str, float]]:
     """The AVG column: unweighted mean over splits of each split's mean (as in the papers)."""
     splits = list(per_split.values())
@@ -80,6 +128,11 @@ def average_over_splits(per_split: dict[str, dict[str, dict[str, float]]]) -> di
 
 
 GOAL_MODES = ("none", "oracle", "cv", "destination")
+# Goal modes that read the test future: what each one looks at, for every table that shows them
+FUTURE_GOALS = {
+    "oracle": "reads the future: the goal is the true position at the horizon",
+    "destination": "reads the future: the goal is the last position of the whole track",
+}
 
 
 def destination_goals(windows) -> np.ndarray:
@@ -117,6 +170,45 @@ def goals_for(windows, goal_mode: str) -> "np.ndarray | None":
     raise ValueError(f"unknown goal mode {goal_mode!r}; valid: {', '.join(GOAL_MODES)}")
 
 
+def predicted_chunks(
+    predictor,
+    windows,
+    num_samples: int = 20,
+    goal_mode: str = "none",
+    rng: np.random.Generator | None = None,
+    chunk_windows: int = 256,
+    progress: bool = False,
+    group_model=None,
+    same_group: np.ndarray | None = None,
+) -> Iterator[tuple[slice, object, np.ndarray]]:
+    """``(index, windows part, samples (K, W', N', T, 2))`` for consecutive chunks of windows.
+
+    A deterministic predictor is asked for one sample (its K samples are identical).
+    Group-pooling predictors get I_ij from ``same_group`` (W, N, N) when given, else from
+    ``group_model`` (a ``PairClassifier``; default the one trained on all five labelled
+    sequences), each file at its real step, as in training.
+    """
+    from tqdm import tqdm
+
+    k = num_samples if predictor.stochastic else 1
+    starts = range(0, windows.num_windows, chunk_windows)
+    for start in tqdm(starts, desc=f"eval {predictor.name}", unit="chunk", disable=not progress, leave=False):
+        index = slice(start, start + chunk_windows)
+        part = windows.subset(index)
+        extra = {}
+        if getattr(predictor, "uses_groups", False):
+            if same_group is not None:
+                width = part.mask.shape[1]
+                extra["same_group"] = same_group[index][:, :width, :width]
+            else:
+                from groupnav.predict.neural import windows_same_group
+
+                extra["same_group"] = windows_same_group(part, group_model)
+        goals = goals_for(part, goal_mode)
+        samples = predictor.predict(part.obs, part.mask, part.config.pred_len, k, goals=goals, rng=rng, **extra)
+        yield index, part, np.asarray(samples)
+
+
 def evaluate_predictor(
     predictor,
     windows,
@@ -125,25 +217,18 @@ def evaluate_predictor(
     rng: np.random.Generator | None = None,
     chunk_windows: int = 256,
     progress: bool = False,
+    group_model=None,
+    kde: bool = False,
 ) -> ErrorSums:
-    """Run ``predictor`` over all windows in chunks (bounded memory) and sum the errors.
-
-    A deterministic predictor is asked for one sample: its K samples are identical,
-    so every reduction equals K = 1.
+    """Run ``predictor`` over all windows in chunks (bounded memory) and sum the errors
+    (``predicted_chunks``); every reduction of a deterministic predictor equals K = 1.
+    ``kde``: also sum the KDE NLL, where there are K ≥ 2 samples.
     """
-    from tqdm import tqdm
-
-    k = num_samples if predictor.stochastic else 1
     total = ErrorSums()
-    starts = range(0, windows.num_windows, chunk_windows)
-    for start in tqdm(starts, desc=f"eval {predictor.name}", unit="chunk", disable=not progress, leave=False):
-        part = windows.subset(slice(start, start + chunk_windows))
-        goals = goals_for(part, goal_mode)
-        extra = {}
-        if getattr(predictor, "uses_groups", False):  # the group flags at each file's real step, as in training
-            from groupnav.predict.neural import windows_same_group
-
-            extra["same_group"] = windows_same_group(part)
-        samples = predictor.predict(part.obs, part.mask, part.config.pred_len, k, goals=goals, rng=rng, **extra)
-        total += error_sums(np.asarray(samples), part.future, part.mask)
+    for _, part, samples in predicted_chunks(predictor, windows, num_samples, goal_mode, rng, chunk_windows,
+                                             progress, group_model):
+        sums = error_sums(samples, part.future, part.mask)
+        if kde and len(samples) >= 2:
+            sums.kde, sums.kde_peds = kde_nll_sum(samples, part.future, part.mask), sums.peds
+        total += sums
     return total

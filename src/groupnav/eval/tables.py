@@ -14,8 +14,10 @@ from tqdm import tqdm
 from groupnav.data.splits import SPLITS, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError, MissingWeights
-from groupnav.eval.prediction import average_over_splits, evaluate_predictor
-from groupnav.predict.registry import build_predictor
+from groupnav.eval.prediction import FUTURE_GOALS, average_over_splits, evaluate_predictor
+from groupnav.groups.model import DEFAULT_MODEL_PATH, default_model, split_model, split_model_path
+from groupnav.predict.baselines import NoisyHeadingCVPredictor, tune_heading_noise
+from groupnav.predict.registry import build_predictor, model_spec, shipped_weights
 
 SPLIT_TITLES = {"eth": "ETH", "hotel": "HOTEL", "univ": "UNIV", "zara1": "ZARA1", "zara2": "ZARA2"}
 REDUCTION_TITLES = {"k1": "K=1", "scene_min": "best of {k}, scene-min", "per_ped": "best of {k}, per-ped min"}
@@ -31,16 +33,15 @@ REFERENCE_ROWS_8: list[tuple[str, dict[str, tuple[float, float]]]] = [
     ("Group-Navi GAN (paper; oracle goal)", {"eth": (1.33, 1.98), "hotel": (0.39, 0.93), "univ": (0.29, 0.68), "zara1": (0.21, 0.40), "zara2": (0.30, 0.85), "avg": (0.50, 0.96)}),
 ]
 
-# The paper's "group percentage" column, and the labelled sequence behind each split's test scene
+# The paper's "group percentage" column
 PAPER_GROUP_PERCENT = {"eth": 18, "hotel": 19, "univ": 73, "zara1": 70, "zara2": 69, "avg": 50}
-SPLIT_SEQUENCE = {"eth": "eth", "hotel": "hotel", "univ": "students03", "zara1": "zara01", "zara2": "zara02"}
 
 
 def group_percentages(data_dir: str | os.PathLike | None = None) -> dict[str, float]:
     """Share (%) of the pedestrians labelled as walking in a group in each split's test
     sequence (``groupnav groups stats``), and their mean."""
     from groupnav.data.paths import data_subdir
-    from groupnav.groups.data import load_sequences
+    from groupnav.groups.data import SPLIT_SEQUENCE, load_sequences
 
     sequences = load_sequences(data_subdir("groups", data_dir))
     pct = {split: 100.0 * sequences[seq].labelled_fraction() for split, seq in SPLIT_SEQUENCE.items()}
@@ -64,15 +65,35 @@ def evaluate_split(
     data_dir: str | os.PathLike | None = None,
     windows=None,
     checkpoint: str | None = None,
+    tune_on_val: bool = False,
 ) -> dict:
-    """One model on one split's test part (or on ``windows``): the ``predict eval`` JSON."""
+    """One model on one split's test part (or on ``windows``): the ``predict eval`` JSON.
+
+    ``tune_on_val`` (CV-S only): its heading noise is first chosen on the split's
+    validation windows (``tune_heading_noise``), never on the test part.
+    """
     if windows is None:
         windows = load_split(split, "test", config, data_dir)
         if windows.num_windows == 0:
             raise no_windows_error(f"split(s) {split}", config)
-    predictor = build_predictor(model, split, checkpoint)
-    sums = evaluate_predictor(predictor, windows, num_samples, goal_mode, np.random.default_rng(seed))
-    return {
+    checkpoint = protocol_checkpoint(model, split, config, checkpoint)
+    tuning = None
+    if tune_on_val:
+        if model != "cv-s" or split is None:
+            raise GroupnavError("--tune-on-val tunes CV-S's heading noise on a split's validation files: "
+                                "use it with --model cv-s --split S")
+        degrees, scores = tune_heading_noise(load_split(split, "val", config, data_dir), num_samples, seed)
+        predictor = NoisyHeadingCVPredictor(degrees)
+        tuning = {"heading_std_deg": degrees, "val_per_ped_ade": {str(d): v for d, v in scores.items()}}
+    else:
+        predictor = build_predictor(model, split, checkpoint)
+    group_model, group_model_name = None, None
+    if getattr(predictor, "uses_groups", False):
+        group_model = split_model(split) if split is not None else default_model()
+        group_model_name = (split_model_path(split) if split is not None else DEFAULT_MODEL_PATH).name
+    sums = evaluate_predictor(predictor, windows, num_samples, goal_mode, np.random.default_rng(seed),
+                              group_model=group_model, kde=True)
+    out = {
         "model": model,
         "split": split,
         "obs_len": config.obs_len,
@@ -82,7 +103,33 @@ def evaluate_split(
         "sequences": sums.sequences,
         "peds": sums.peds,
         **sums.means(),
+        "kde_nll": sums.kde_nll(),
     }
+    if goal_mode in FUTURE_GOALS:
+        out["reads_future"] = FUTURE_GOALS[goal_mode]
+    if group_model_name:
+        out["group_model"] = group_model_name
+    if tuning:
+        out["tuned_on_val"] = tuning
+    return out
+
+
+def protocol_checkpoint(model: str, split: str | None, config: WindowConfig, checkpoint: str | None) -> str | None:
+    """The checkpoint a neural model loads for ``config``'s obs → pred protocol: ``checkpoint``
+    or the split's shipped one; one of another protocol or missing is refused by name."""
+    if not model_spec(model).neural or (checkpoint is None and split is None):
+        return checkpoint
+    from groupnav.predict.checkpoint import load_checkpoint
+
+    path = checkpoint or shipped_weights(model, split, config.obs_len, config.pred_len)
+    if checkpoint is None and not path.is_file():
+        raise MissingWeights(
+            f"no shipped {model} weights for split {split!r} at {config.obs_len} → {config.pred_len} steps "
+            f"({path.name}); train them with `groupnav predict train --model {model} --split {split} "
+            f"--set obs_len={config.obs_len} --set pred_len={config.pred_len}` and pass --checkpoint"
+        )
+    load_checkpoint(path, model_type=model, protocol={"obs_len": config.obs_len, "pred_len": config.pred_len})
+    return str(path)
 
 
 def build_table(
@@ -157,7 +204,7 @@ def table_markdown(table: dict) -> str:
     for row in table["rows"]:
         metric = REDUCTION_TITLES[row["metric"]].format(k=row["samples"])
         if row["goal"] != "none":
-            metric += f", goal {row['goal']}"
+            metric += f", goal {row['goal']}" + (" (reads the future)" if row["goal"] in FUTURE_GOALS else "")
         cells = [_cell(row["splits"][s]) for s in SPLITS] + [_cell(row["avg"])]
         lines.append("| " + " | ".join(["**ours**", row["model"], metric, *cells]) + " |")
     for row in table["reference"]:

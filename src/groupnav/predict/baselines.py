@@ -58,3 +58,20 @@ class NoisyHeadingCVPredictor(Predictor):
         cos, sin = np.cos(angle), np.sin(angle)
         rotated = np.stack([cos * vel[..., 0] - sin * vel[..., 1], sin * vel[..., 0] + cos * vel[..., 1]], axis=-1)
         return obs[None, :, :, -1:, :] + _steps(pred_len) * rotated[:, :, :, None, :]
+
+
+HEADING_GRID_DEG = (2.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
+
+
+def tune_heading_noise(
+    val_windows, num_samples: int = 20, seed: int = 0, grid_deg: tuple[float, ...] = HEADING_GRID_DEG
+) -> tuple[float, dict[float, float]]:
+    """CV-S's heading noise chosen on validation windows: the grid value (degrees) with the
+    lowest best-of-``num_samples`` per-ped ADE, and every value's score (ties: the smaller)."""
+    from groupnav.eval.prediction import evaluate_predictor
+
+    scores = {}
+    for deg in grid_deg:
+        sums = evaluate_predictor(NoisyHeadingCVPredictor(deg), val_windows, num_samples, rng=np.random.default_rng(seed))
+        scores[deg] = sums.means()["per_ped"]["ade"]
+    return min(scores, key=lambda d: (scores[d], d)), scores

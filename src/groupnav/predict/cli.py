@@ -10,8 +10,9 @@ from groupnav.data.cli import add_data_dir_option
 from groupnav.data.splits import SPLITS, check_split
 from groupnav.data.windows import WindowConfig, load_windows
 from groupnav.errors import GroupnavError
-from groupnav.eval.prediction import GOAL_MODES
+from groupnav.eval.prediction import FUTURE_GOALS, GOAL_MODES
 from groupnav.eval.tables import SPLIT_TITLES, build_table, evaluate_split, no_windows_error, table_markdown
+from groupnav.predict.baselines import HEADING_GRID_DEG
 from groupnav.predict.registry import MODELS, model_spec
 from groupnav.report import markdown_table, print_json
 
@@ -39,15 +40,22 @@ def _goal_mode(model: str, requested: str | None) -> str:
 
 def _print_eval(result: dict) -> None:
     where = result["split"] or ", ".join(result["files"])
+    goal = result["goal"] + (f" ({result['reads_future']})" if "reads_future" in result else "")
+    if "tuned_on_val" in result:
+        print(f"heading noise {result['tuned_on_val']['heading_std_deg']:g} degrees, chosen on the validation files")
     print(
         f"{result['model']} on {where}: {result['sequences']} sequences, {result['peds']} pedestrians, "
-        f"{result['obs_len']} → {result['pred_len']} steps, goal {result['goal']}"
+        f"{result['obs_len']} → {result['pred_len']} steps, goal {goal}"
+        + (f", groups from {result['group_model']}" if "group_model" in result else "")
     )
     rows = [["K=1", result["k1"]]]
     if result["samples"] > 1:
         rows += [[f"best of {result['samples']}, scene-min", result["scene_min"]],
                  [f"best of {result['samples']}, per-ped min", result["per_ped"]]]
     print(markdown_table(["metric", "ADE (m)", "FDE (m)"], [[n, f"{m['ade']:.3f}", f"{m['fde']:.3f}"] for n, m in rows]))
+    if result["kde_nll"] is not None:
+        print(f"KDE NLL of the truth under the {result['samples']} samples: {result['kde_nll']:.3f} nats "
+              "(per step and pedestrian, log density floored at -20)")
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
@@ -59,13 +67,13 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     goal = _goal_mode(args.model, args.goal)
     if args.split is not None:
         result = evaluate_split(args.model, check_split(args.split), config, args.samples, args.seed, goal,
-                                data_dir=args.data_dir, checkpoint=args.checkpoint)
+                                data_dir=args.data_dir, checkpoint=args.checkpoint, tune_on_val=args.tune_on_val)
     else:
         windows = load_windows(args.test_file, config)
         if windows.num_windows == 0:
             raise no_windows_error(", ".join(args.test_file), config)
         result = evaluate_split(args.model, None, config, args.samples, args.seed, goal,
-                                windows=windows, checkpoint=args.checkpoint)
+                                windows=windows, checkpoint=args.checkpoint, tune_on_val=args.tune_on_val)
         result["files"] = [str(Path(f)) for f in args.test_file]
     if args.json:
         print_json(result)
@@ -102,7 +110,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         max_minutes=args.max_minutes, seed=args.seed, device=args.device,
     )
     out = args.out or f"runs/{config.model}_{config.split}_{config.obs_len}_{config.pred_len}"
-    summary = train(config, out, resume=args.resume, data_dir=args.data_dir, progress=not args.json)
+    summary = train(config, out, resume=args.resume, data_dir=args.data_dir, progress=not args.json, force=args.force)
     if args.json:
         print_json(summary)
     else:
@@ -129,9 +137,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev = sub.add_parser("eval", help="ADE/FDE of one model on one split or on your own files")
     ev.add_argument("--model", required=True, help=f"one of: {', '.join(MODELS)}")
     ev.add_argument("--split", help=f"leave-one-out split: {', '.join(SPLITS)}")
-    ev.add_argument("--test-file", nargs="+", metavar="F", help="Social GAN format files to evaluate on instead of a split")
-    ev.add_argument("--goal", choices=GOAL_MODES, help="goal protocol for goal-conditioned models (default cv)")
+    ev.add_argument("--test-file", nargs="+", action="extend", metavar="F",
+                    help="Social GAN format files to evaluate on instead of a split (repeat the flag to add more)")
+    ev.add_argument("--goal", choices=GOAL_MODES,
+                    help="goal protocol for goal-conditioned models: cv (default, honest: constant-velocity "
+                         "extrapolation of the observation); " + "; ".join(f"{m} {t}" for m, t in FUTURE_GOALS.items()))
     ev.add_argument("--checkpoint", help="model checkpoint (default: the shipped one, for neural models)")
+    ev.add_argument("--tune-on-val", action="store_true",
+                    help="cv-s: choose its heading noise on the split's validation files first (best-of-K per-ped ADE "
+                         f"over {', '.join(f'{d:g}' for d in HEADING_GRID_DEG)} degrees)")
     _add_common(ev)
     ev.set_defaults(func=_cmd_eval)
 
@@ -142,6 +156,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tr.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key (model.KEY for the architecture); repeatable")
     tr.add_argument("--out", help="run folder (default runs/MODEL_SPLIT_OBS_PRED)")
     tr.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    tr.add_argument("--force", action="store_true", help="start afresh in an OUT that holds a run (its files are removed)")
     tr.add_argument("--max-minutes", type=float, help="stop cleanly after this much wall time (resume later)")
     tr.add_argument("--seed", type=seed_arg, help="seed (default 0)")
     tr.add_argument("--device", help="auto (default: CUDA when present), cpu, cuda")

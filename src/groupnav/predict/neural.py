@@ -43,19 +43,20 @@ def build_networks(config: SGANConfig | NaviGANConfig) -> tuple[nn.Module, SGAND
     return GENERATORS[type(config)](config), SGANDiscriminator(config)
 
 
-def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None) -> np.ndarray:
-    """I_ij (W, N, N) bool of observed windows, from the shipped group classifier;
-    ``dt`` is the windows' real sample interval (default 0.4 s)."""
+def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None, model=None) -> np.ndarray:
+    """I_ij (W, N, N) bool of observed windows, from the group classifier ``model``
+    (default: the shipped one trained on all five sequences); ``dt`` is the windows'
+    real sample interval (default 0.4 s)."""
     if len(obs) == 1:  # one scene, the robot's case: the same flags without the batch overhead
         from groupnav.groups.fast import scene_same_group
 
-        return scene_same_group(obs[0], mask[0], dt)[None]
+        return scene_same_group(obs[0], mask[0], dt, model)[None]
     from groupnav.groups.api import detect_groups, same_group_matrix
 
-    return same_group_matrix(detect_groups(obs, mask, dt=dt)).astype(bool)
+    return same_group_matrix(detect_groups(obs, mask, dt=dt, model=model)).astype(bool)
 
 
-def windows_same_group(windows) -> np.ndarray:
+def windows_same_group(windows, model=None) -> np.ndarray:
     """I_ij of every window of a ``Windows`` set, each file at its real sample interval."""
     from groupnav.data.splits import true_step_seconds
 
@@ -63,7 +64,7 @@ def windows_same_group(windows) -> np.ndarray:
     for k, path in enumerate(windows.files):  # a handful of files, each vectorised
         rows = windows.file_index == k
         if rows.any():
-            out[rows] = same_group_flags(windows.obs[rows], windows.mask[rows], true_step_seconds(path))
+            out[rows] = same_group_flags(windows.obs[rows], windows.mask[rows], true_step_seconds(path), model)
     return out
 
 
@@ -136,11 +137,22 @@ def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike 
                 f"`groupnav predict train --model {model} --split {split}` and pass --checkpoint"
             )
     state = load_checkpoint(checkpoint, model_type=model)
+    lacking = [k for k in ("data_protocol", "model_config", "generator") if not isinstance(state.get(k), dict)]
+    if lacking:
+        raise GroupnavError(f"checkpoint {checkpoint} lacks {', '.join(lacking)} (not written by `groupnav predict train`?)")
     if split is not None and state["data_protocol"].get("split") not in (split, None):
         raise GroupnavError(
             f"checkpoint {checkpoint} was trained for split {state['data_protocol']['split']!r}, "
             f"not {split!r}: its test scene was in that model's training data"
         )
     generator, _ = build_networks(model_config(model, state["model_config"]))
-    generator.load_state_dict(state["generator"])
+    try:
+        generator.load_state_dict(state["generator"])
+    except RuntimeError as exc:  # missing, unexpected or wrongly shaped tensors: torch's second line says which
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        raise GroupnavError(f"checkpoint {checkpoint}: its {model} weights do not fit the architecture it names "
+                            f"({lines[min(1, len(lines) - 1)]})") from None
+    bad = [k for k, v in state["generator"].items() if torch.is_floating_point(v) and not torch.isfinite(v).all()]
+    if bad:
+        raise GroupnavError(f"checkpoint {checkpoint}: non-finite (NaN or inf) weights in {', '.join(bad[:3])}")
     return GeneratorPredictor(model, generator, fast=fast)

@@ -29,6 +29,7 @@ class ModelSpec:
     factory: Callable[[str | None, str | None], Predictor]  # (split, checkpoint) -> Predictor
     uses_goals: bool = False
     description: str = ""
+    neural: bool = False  # loads weights trained for one split and one obs → pred protocol
 
 
 def _neural(model: str) -> Callable[[str | None, str | None], Predictor]:
@@ -44,10 +45,10 @@ MODELS: dict[str, ModelSpec] = {
     "linear": ModelSpec(lambda split, ckpt: LinearPredictor(), description="least-squares line through the observation"),
     "cv": ModelSpec(lambda split, ckpt: ConstantVelocityPredictor(), description="constant velocity, deterministic"),
     "cv-s": ModelSpec(lambda split, ckpt: NoisyHeadingCVPredictor(), description="constant velocity, heading noise 25°"),
-    "sgan": ModelSpec(_neural("sgan"), description="Social GAN 20V (no pooling)"),
-    "sgan-p": ModelSpec(_neural("sgan-p"), description="Social GAN 20VP (pool_net at the end of observation)"),
-    "navigan": ModelSpec(_neural("navigan"), uses_goals=True, description="Navi-GAN: intention + social force"),
-    "group-navigan": ModelSpec(_neural("group-navigan"), uses_goals=True, description="Group-Navi GAN: group pooling"),
+    "sgan": ModelSpec(_neural("sgan"), neural=True, description="Social GAN 20V (no pooling)"),
+    "sgan-p": ModelSpec(_neural("sgan-p"), neural=True, description="Social GAN 20VP (pool_net at the end of observation)"),
+    "navigan": ModelSpec(_neural("navigan"), uses_goals=True, neural=True, description="Navi-GAN: intention + social force"),
+    "group-navigan": ModelSpec(_neural("group-navigan"), uses_goals=True, neural=True, description="Group-Navi GAN: group pooling"),
 }
 
 

@@ -26,6 +26,7 @@ from groupnav.data.splits import check_split, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
 from groupnav.eval.prediction import evaluate_predictor, goals_for
+from groupnav.groups.model import split_model
 from groupnav.overrides import coerce_value
 from groupnav.predict.augment import augment_windows, random_step_goals
 from groupnav.predict.batching import make_batch
@@ -259,10 +260,24 @@ def _batch_windows(config: TrainConfig, windows, idx: np.ndarray, goals: np.ndar
     return traj, goals
 
 
+RUN_FILES = ("best.pt", "last.pt", "log.jsonl")
+
+
 def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
-          data_dir: str | os.PathLike | None = None, progress: bool = True) -> dict:
-    """Train; returns a summary with the best validation metrics and timing."""
+          data_dir: str | os.PathLike | None = None, progress: bool = True, force: bool = False) -> dict:
+    """Train; returns a summary with the best validation metrics and timing.
+
+    A run folder that already holds a run is continued only with ``resume`` and
+    started afresh (its files removed) only with ``force``: never overwritten silently.
+    """
     out = Path(out_dir)
+    existing = [name for name in RUN_FILES if (out / name).exists()]
+    if existing and not resume:
+        if not force:
+            raise GroupnavError(f"--out {out} already holds a run ({', '.join(existing)}); pass --resume to "
+                                "continue it, --force to start afresh, or another --out")
+        for name in existing:
+            (out / name).unlink()
     out.mkdir(parents=True, exist_ok=True)
     if config.threads > 0:
         torch.set_num_threads(config.threads)
@@ -284,7 +299,9 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
     goal_mode = TRAIN_GOALS[config.train_goal] if uses_goals else "none"
     random_goals = uses_goals and config.train_goal == "random-step"
     train_goals = None if random_goals else goals_for(train_set, goal_mode)
-    same_group = windows_same_group(train_set) if getattr(arch, "pooling", "") == "group" else None
+    # I_ij from the split's group classifier, which never saw the test scene's labels
+    group_model = split_model(config.split) if getattr(arch, "pooling", "") == "group" else None
+    same_group = None if group_model is None else windows_same_group(train_set, group_model)
 
     per_epoch = math.ceil(train_set.num_windows / config.batch_size)
     total = config.epochs * per_epoch
@@ -342,7 +359,7 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
         if iteration % config.eval_every == 0 or iteration == total or over_budget:
             metrics = evaluate_predictor(
                 GeneratorPredictor(config.model, generator, str(device)), val_set, config.val_samples,
-                goal_mode=goal_mode, rng=np.random.default_rng(config.seed),
+                goal_mode=goal_mode, rng=np.random.default_rng(config.seed), group_model=group_model,
             ).means()
             generator.train()
             score = metrics[config.select_metric.rsplit("_", 1)[0]][config.select_metric.rsplit("_", 1)[1]]
