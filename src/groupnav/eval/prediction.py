@@ -209,24 +209,15 @@ def predicted_chunks(
         yield index, part, np.asarray(samples)
 
 
-def evaluate_predictor(
-    predictor,
-    windows,
-    num_samples: int = 20,
-    goal_mode: str = "none",
-    rng: np.random.Generator | None = None,
-    chunk_windows: int = 256,
-    progress: bool = False,
-    group_model=None,
-    kde: bool = False,
-) -> ErrorSums:
-    """Run ``predictor`` over all windows in chunks (bounded memory) and sum the errors
-    (``predicted_chunks``); every reduction of a deterministic predictor equals K = 1.
-    ``kde``: also sum the KDE NLL, where there are K ≥ 2 samples.
+def evaluate_predictor(predictor, windows, num_samples: int = 20, goal_mode: str = "none",
+                       rng: np.random.Generator | None = None, kde: bool = False, **chunking) -> ErrorSums:
+    """Run ``predictor`` over all windows in chunks (bounded memory) and sum the errors;
+    ``chunking``: the other options of ``predicted_chunks``. Every reduction of a
+    deterministic predictor equals K = 1. ``kde``: also sum the KDE NLL, where there
+    are K ≥ 2 samples.
     """
     total = ErrorSums()
-    for _, part, samples in predicted_chunks(predictor, windows, num_samples, goal_mode, rng, chunk_windows,
-                                             progress, group_model):
+    for _, part, samples in predicted_chunks(predictor, windows, num_samples, goal_mode, rng, **chunking):
         sums = error_sums(samples, part.future, part.mask)
         if kde and len(samples) >= 2:
             sums.kde, sums.kde_peds = kde_nll_sum(samples, part.future, part.mask), sums.peds
