@@ -121,6 +121,31 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_groups_ablation(args: argparse.Namespace) -> int:
+    from groupnav.predict.groups_ablation import MASKS, groups_ablation
+
+    if args.samples < 1:
+        raise GroupnavError(f"--samples must be >= 1, got {args.samples}")
+    goal = _goal_mode("group-navigan", args.goal)
+    result = groups_ablation(check_split(args.split), args.samples, args.seed, goal, args.reduction, args.data_dir,
+                             _window_config(args))
+    if args.json:
+        print_json(result)
+        return 0
+    reduction = "K=1" if args.reduction == "k1" else f"best of {args.samples}, per-ped min"
+    print(f"group-navigan on {args.split}, goal {goal}{' (' + FUTURE_GOALS[goal] + ')' if goal in FUTURE_GOALS else ''}, "
+          f"ADE {reduction} (m); classifier = {result['classifier']}; pedestrians: "
+          f"{result['pedestrians']['members']} labelled group members, {result['pedestrians']['all']} in all")
+    print(markdown_table(["pedestrians", *(f"mask {m}" for m in MASKS), "navigan"],
+                         [[subset, *(f"{v:.4f}" for v in row.values())] for subset, row in result["ade"].items()]))
+    rows = [[subset, name.removeprefix("classifier_vs_"), f"{r['ade_diff_mean']:+.4f}", f"{r['ref_ade']:.4f}",
+             f"[{r['ci95'][0]:+.4f}, {r['ci95'][1]:+.4f}]"]
+            for subset, key in (("members", "paired"), ("all", "paired_all")) for name, r in result[key].items()]
+    print("\nclassifier minus reference, per pedestrian (negative: the classifier mask is better), t 95 % CI")
+    print(markdown_table(["pedestrians", "reference", "ADE diff", "reference ADE", "95 % CI"], rows))
+    return 0
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     add_data_dir_option(p)
     p.add_argument("--obs-len", type=int, default=8, help="observed steps of 0.4 s (default 8)")
@@ -163,6 +188,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tr.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_data_dir_option(tr)
     tr.set_defaults(func=_cmd_train)
+
+    ga = sub.add_parser("groups-ablation", help="does group pooling matter? Group-Navi GAN with four I_ij masks and Navi-GAN")
+    ga.add_argument("--split", required=True, help=f"leave-one-out split: {', '.join(SPLITS)}")
+    ga.add_argument("--goal", choices=GOAL_MODES, help="goal protocol (default cv; oracle and destination read the future)")
+    ga.add_argument("--reduction", choices=("k1", "per_ped"), default="k1",
+                    help="ADE of the first sample (default) or the best of --samples per pedestrian")
+    _add_common(ga)
+    ga.set_defaults(func=_cmd_groups_ablation)
 
     tb = sub.add_parser("table", help=f"the paper's Table I layout over {'/'.join(SPLIT_TITLES.values())}/AVG")
     tb.add_argument("--models", default=DEFAULT_TABLE_MODELS, help=f"comma-separated (default {DEFAULT_TABLE_MODELS})")
