@@ -62,3 +62,14 @@ def test_tune_on_val_is_for_cv_s_on_a_split(tmp_path, capsys):
     path = scene(tmp_path / "a.txt")
     assert main(["predict", "eval", "--model", "cv", "--test-file", str(path), "--tune-on-val"]) == 2
     assert "use it with --model cv-s --split S" in capsys.readouterr().err
+
+
+def test_test_files_take_a_splits_shipped_weights(tmp_path, capsys):
+    path = scene(tmp_path / "a.txt")
+    assert main(["predict", "eval", "--model", "sgan", "--test-file", str(path), "--weights", "zara1",
+                 "--samples", "2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["weights"] == "sgan_zara1_8_8.pt"
+    assert main(["predict", "eval", "--model", "sgan", "--split", "eth", "--weights", "zara1"]) == 2
+    assert "--weights is for --test-file runs" in capsys.readouterr().err
+    assert main(["predict", "eval", "--model", "cv", "--test-file", str(path), "--weights", "zara1"]) == 2
+    assert "not with --checkpoint or a baseline" in capsys.readouterr().err

@@ -170,6 +170,7 @@ def build_table(
                 "source": "ours",
                 "model": model,
                 "goal": goal,
+                **({"reads_future": FUTURE_GOALS[goal]} if goal in FUTURE_GOALS else {}),
                 "metric": reduction,
                 "samples": num_samples if stochastic else 1,
                 "splits": {s: (done[s][reduction] if s in done else None) for s in SPLITS},

@@ -11,7 +11,14 @@ from groupnav.data.splits import SPLITS, check_split
 from groupnav.data.windows import WindowConfig, load_windows
 from groupnav.errors import GroupnavError
 from groupnav.eval.prediction import FUTURE_GOALS, GOAL_MODES
-from groupnav.eval.tables import SPLIT_TITLES, build_table, evaluate_split, no_windows_error, table_markdown
+from groupnav.eval.tables import (
+    SPLIT_TITLES,
+    build_table,
+    evaluate_split,
+    no_windows_error,
+    protocol_checkpoint,
+    table_markdown,
+)
 from groupnav.predict.baselines import HEADING_GRID_DEG
 from groupnav.predict.registry import MODELS, model_spec
 from groupnav.report import markdown_table, print_json
@@ -46,6 +53,7 @@ def _print_eval(result: dict) -> None:
     print(
         f"{result['model']} on {where}: {result['sequences']} sequences, {result['peds']} pedestrians, "
         f"{result['obs_len']} → {result['pred_len']} steps, goal {goal}"
+        + (f", weights {result['weights']}" if "weights" in result else "")
         + (f", groups from {result['group_model']}" if "group_model" in result else "")
     )
     rows = [["K=1", result["k1"]]]
@@ -61,6 +69,9 @@ def _print_eval(result: dict) -> None:
 def _cmd_eval(args: argparse.Namespace) -> int:
     if (args.split is None) == (not args.test_file):
         raise GroupnavError("give exactly one of --split S or --test-file F [F ...]")
+    if args.split is not None and args.weights is not None:
+        raise GroupnavError("--weights is for --test-file runs: with --split S the model is S's own, whose "
+                            "training never saw S's test scene")
     if args.samples < 1:
         raise GroupnavError(f"--samples must be >= 1, got {args.samples}")
     config = _window_config(args)
@@ -69,12 +80,20 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         result = evaluate_split(args.model, check_split(args.split), config, args.samples, args.seed, goal,
                                 data_dir=args.data_dir, checkpoint=args.checkpoint, tune_on_val=args.tune_on_val)
     else:
+        checkpoint = args.checkpoint
+        if args.weights is not None:
+            if checkpoint is not None or not model_spec(args.model).neural:
+                raise GroupnavError("--weights SPLIT picks a neural model's shipped weights: not with --checkpoint "
+                                    "or a baseline")
+            checkpoint = protocol_checkpoint(args.model, check_split(args.weights), config, None)
         windows = load_windows(args.test_file, config)
         if windows.num_windows == 0:
             raise no_windows_error(", ".join(args.test_file), config)
         result = evaluate_split(args.model, None, config, args.samples, args.seed, goal,
-                                windows=windows, checkpoint=args.checkpoint, tune_on_val=args.tune_on_val)
+                                windows=windows, checkpoint=checkpoint, tune_on_val=args.tune_on_val)
         result["files"] = [str(Path(f)) for f in args.test_file]
+        if args.weights is not None:
+            result["weights"] = Path(checkpoint).name
     if args.json:
         print_json(result)
     else:
@@ -168,6 +187,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     help="goal protocol for goal-conditioned models: cv (default, honest: constant-velocity "
                          "extrapolation of the observation); " + "; ".join(f"{m} {t}" for m, t in FUTURE_GOALS.items()))
     ev.add_argument("--checkpoint", help="model checkpoint (default: the shipped one, for neural models)")
+    ev.add_argument("--weights", metavar="SPLIT",
+                    help="with --test-file: a neural model's shipped weights of this split (instead of --checkpoint)")
     ev.add_argument("--tune-on-val", action="store_true",
                     help="cv-s: choose its heading noise on the split's validation files first (best-of-K per-ped ADE "
                          f"over {', '.join(f'{d:g}' for d in HEADING_GRID_DEG)} degrees)")
