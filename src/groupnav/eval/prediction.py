@@ -18,9 +18,13 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.special import logsumexp
+
+if TYPE_CHECKING:
+    from groupnav.groups.model import PairClassifier
 
 REDUCTIONS = ("k1", "scene_min", "per_ped")
 KDE_LOG_DENSITY_FLOOR = -20.0  # Trajectron++'s lower bound on log p: one hopeless step costs at most 20 nats
@@ -178,7 +182,7 @@ def predicted_chunks(
     rng: np.random.Generator | None = None,
     chunk_windows: int = 256,
     progress: bool = False,
-    group_model=None,
+    group_model: PairClassifier | None = None,
     same_group: np.ndarray | None = None,
 ) -> Iterator[tuple[slice, object, np.ndarray]]:
     """``(index, windows part, samples (K, W', N', T, 2))`` for consecutive chunks of windows.

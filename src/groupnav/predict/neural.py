@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -15,6 +16,9 @@ from groupnav.predict.checkpoint import load_checkpoint
 from groupnav.predict.navigan import NaviGANConfig, NaviGANGenerator
 from groupnav.predict.registry import shipped_weights
 from groupnav.predict.sgan import SGANConfig, SGANDiscriminator, SGANGenerator, integrate
+
+if TYPE_CHECKING:
+    from groupnav.groups.model import PairClassifier
 
 
 # CLI name → (architecture class, overrides on top of its defaults).
@@ -43,7 +47,8 @@ def build_networks(config: SGANConfig | NaviGANConfig) -> tuple[nn.Module, SGAND
     return GENERATORS[type(config)](config), SGANDiscriminator(config)
 
 
-def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None, model=None) -> np.ndarray:
+def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None,
+                     model: PairClassifier | None = None) -> np.ndarray:
     """I_ij (W, N, N) bool of observed windows, from the group classifier ``model``
     (default: the shipped one trained on all five sequences); ``dt`` is the windows'
     real sample interval (default 0.4 s)."""
@@ -56,7 +61,7 @@ def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None,
     return same_group_matrix(detect_groups(obs, mask, dt=dt, model=model)).astype(bool)
 
 
-def windows_same_group(windows, model=None) -> np.ndarray:
+def windows_same_group(windows, model: PairClassifier | None = None) -> np.ndarray:
     """I_ij of every window of a ``Windows`` set, each file at its real sample interval."""
     from groupnav.data.splits import true_step_seconds
 
