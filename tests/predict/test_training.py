@@ -126,10 +126,12 @@ def test_bad_checkpoints_are_one_line_errors_naming_the_file(tiny_root, tmp_path
         "missing.pt": {**state, "generator": {k: v for k, v in state["generator"].items() if k != first}},
         "nan.pt": {**state, "generator": {**state["generator"], first: torch.full_like(state["generator"][first], float("nan"))}},
         "protocol.pt": {**state, "data_protocol": {**state["data_protocol"], "pred_len": 12}},
+        "layout.pt": {**state, "model_config": {**state["model_config"], "input_layout": "abs"}},
     }
     expected = {"nokeys.pt": "lacks model_config", "shape.pt": "size mismatch for " + first,
                 "missing.pt": "Missing key(s)", "nan.pt": "non-finite (NaN or inf) weights in " + first,
-                "protocol.pt": "another data protocol: pred_len=12 (expected 8)"}
+                "protocol.pt": "another data protocol: pred_len=12 (expected 8)",
+                "layout.pt": "unexpected keyword argument 'input_layout'"}
     for name, content in broken.items():
         torch.save(content, tmp_path / name)
         code = main(["predict", "eval", "--model", "sgan", "--split", "eth", "--data-dir", str(tiny_root),

@@ -150,7 +150,11 @@ def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike 
             f"checkpoint {checkpoint} was trained for split {state['data_protocol']['split']!r}, "
             f"not {split!r}: its test scene was in that model's training data"
         )
-    generator, _ = build_networks(model_config(model, state["model_config"]))
+    try:
+        config = model_config(model, state["model_config"])
+    except GroupnavError as exc:  # an architecture field this version does not know, or out of range
+        raise GroupnavError(f"checkpoint {checkpoint}: {exc}") from None
+    generator, _ = build_networks(config)
     try:
         generator.load_state_dict(state["generator"])
     except RuntimeError as exc:  # missing, unexpected or wrongly shaped tensors: torch's second line says which
