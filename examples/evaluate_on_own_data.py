@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from groupnav.data.windows import WindowConfig, load_windows
-from groupnav.eval.prediction import evaluate_predictor
+from groupnav.predict.evaluate import evaluate_predictor
 from groupnav.predict.registry import build_predictor
 
 windows = load_windows(sys.argv[1:], WindowConfig(obs_len=8, pred_len=8))

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
-from groupnav.eval.tables import evaluate_split
+from groupnav.predict.tables import evaluate_split
 from groupnav.predict.checkpoint import load_checkpoint
 from groupnav.predict.registry import model_spec, shipped_weights
 

@@ -1,14 +1,7 @@
 import numpy as np
 import pytest
 
-from groupnav.eval.prediction import (
-    KDE_LOG_DENSITY_FLOOR,
-    ErrorSums,
-    average_over_splits,
-    error_sums,
-    kde_log_density,
-    kde_nll_sum,
-)
+from groupnav.eval.prediction import KDE_LOG_DENSITY_FLOOR, ErrorSums, average_over_splits, error_sums, kde_log_density, kde_nll_sum
 
 
 def test_scene_min_and_per_ped_differ_on_hand_made_case():
@@ -55,7 +48,7 @@ def test_destination_goal_is_the_end_of_the_whole_track(tmp_path):
     import numpy as np
 
     from groupnav.data.windows import WindowConfig, load_windows
-    from groupnav.eval.prediction import goals_for
+    from groupnav.predict.evaluate import goals_for
 
     # pedestrian 1 walks 40 frames along x; pedestrian 2 stands at (0, 5) for 20 frames
     lines = [f"{10 * f} 1 {0.1 * f} 0.0" for f in range(40)] + [f"{10 * f} 2 0.0 5.0" for f in range(20)]
@@ -74,7 +67,7 @@ def test_group_pooling_predictors_get_flags_at_each_files_real_step(tmp_path, mo
 
     import groupnav.predict.neural as neural
     from groupnav.data.windows import WindowConfig, load_windows
-    from groupnav.eval.prediction import evaluate_predictor
+    from groupnav.predict.evaluate import evaluate_predictor
 
     # two walkers side by side for 20 frames, in a file named like ETH's (0.667 s steps)
     lines = [f"{10 * f} {p} {0.3 * f} {0.6 * p}" for f in range(20) for p in (1, 2)]
@@ -144,7 +137,7 @@ def test_kde_nll_at_the_truth_and_far_away():
 
 def test_kde_is_summed_over_chunks_for_stochastic_predictors_only(tmp_path):
     from groupnav.data.windows import WindowConfig, load_windows
-    from groupnav.eval.prediction import evaluate_predictor
+    from groupnav.predict.evaluate import evaluate_predictor
     from groupnav.predict.baselines import ConstantVelocityPredictor, NoisyHeadingCVPredictor
 
     lines = [f"{10 * f} {p} {0.4 * f + 0.1 * p * f / 10} {0.7 * p}" for f in range(30) for p in (1, 2, 3)]

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from groupnav.eval.prediction import evaluate_predictor
+from groupnav.predict.evaluate import evaluate_predictor
 from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
 from groupnav.predict.registry import build_predictor
 from groupnav.errors import GroupnavError

@@ -40,7 +40,7 @@ def test_goals_that_read_the_future_say_so(capsys):
 def test_oracle_goal_table_says_it_reads_the_future(data_root, capsys):
     assert main(["predict", "eval", "--model", "navigan", "--split", "eth", "--goal", "oracle", "--samples", "2"]) == 0
     assert "goal oracle (reads the future: the goal is the true position at the horizon)" in capsys.readouterr().out
-    from groupnav.eval.tables import table_markdown
+    from groupnav.predict.tables import table_markdown
 
     row = {"model": "navigan", "goal": "destination", "metric": "k1", "samples": 1,
            "splits": dict.fromkeys(("eth", "hotel", "univ", "zara1", "zara2")), "avg": None}

@@ -14,7 +14,7 @@ import numpy as np
 from groupnav.data import trajectories
 from groupnav.data.splits import PARTS, SPLITS, load_split, split_files
 from groupnav.data.windows import WindowConfig
-from groupnav.eval.prediction import evaluate_predictor
+from groupnav.predict.evaluate import evaluate_predictor
 from groupnav.predict.baselines import ConstantVelocityPredictor
 
 

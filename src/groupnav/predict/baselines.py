@@ -68,7 +68,7 @@ def tune_heading_noise(
 ) -> tuple[float, dict[float, float]]:
     """CV-S's heading noise chosen on validation windows: the grid value (degrees) with the
     lowest best-of-``num_samples`` per-ped ADE, and every value's score (ties: the smaller)."""
-    from groupnav.eval.prediction import evaluate_predictor
+    from groupnav.predict.evaluate import evaluate_predictor
 
     scores = {}
     for deg in grid_deg:

@@ -11,8 +11,8 @@ from groupnav.data.cli import add_data_dir_option
 from groupnav.data.splits import SPLITS, check_split
 from groupnav.data.windows import WindowConfig, load_windows
 from groupnav.errors import GroupnavError
-from groupnav.eval.prediction import FUTURE_GOALS, GOAL_MODES
-from groupnav.eval.tables import (
+from groupnav.predict.evaluate import FUTURE_GOALS, GOAL_MODES
+from groupnav.predict.tables import (
     SPLIT_TITLES,
     build_table,
     evaluate_split,
@@ -123,6 +123,8 @@ def _cmd_table(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    if args.model == "group-intent":
+        return _train_intent(args)
     from groupnav.predict.training import load_train_config, train
 
     config = load_train_config(
@@ -137,6 +139,26 @@ def _cmd_train(args: argparse.Namespace) -> int:
         print(f"{summary['status']} after {summary['iterations']}/{summary['total_iterations']} iterations "
               f"in {summary['elapsed_s'] / 60:.1f} min ({summary['iterations_per_s']:.2f} it/s on {summary['device']}); "
               f"best validation {summary['best_val']}")
+        print(f"best: {summary['best_checkpoint']}\nlast: {summary['last_checkpoint']} (continue with --resume)")
+    return 0
+
+
+def _train_intent(args: argparse.Namespace) -> int:
+    from groupnav.predict.intent_training import train_config, train_intent
+
+    if args.config or args.device:
+        raise GroupnavError("--config and --device are for the GAN recipes; group-intent takes --set KEY=VALUE "
+                            "and trains on the CPU")
+    config = train_config(args.set or [], seed=args.seed, max_minutes=args.max_minutes)
+    m = config.model
+    out = args.out or f"runs/group-intent_{check_split(args.split)}_{m.obs_len}_{m.pred_len}"
+    summary = train_intent(args.split, out, config, resume=args.resume, force=args.force, data_dir=args.data_dir,
+                           progress=not args.json)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['status']} after {summary['epochs']}/{summary['total_epochs']} epochs in "
+              f"{summary['elapsed_s'] / 60:.1f} min; best validation score {summary['best_val']:.4f}")
         print(f"best: {summary['best_checkpoint']}\nlast: {summary['last_checkpoint']} (continue with --resume)")
     return 0
 
@@ -197,7 +219,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser("train", help="train a neural predictor on a split's train files")
-    tr.add_argument("--model", required=True, choices=["sgan", "sgan-p", "navigan", "group-navigan"])
+    tr.add_argument("--model", required=True, choices=["sgan", "sgan-p", "navigan", "group-navigan", "group-intent"])
     tr.add_argument("--split", required=True, help=f"leave-one-out split: {', '.join(SPLITS)}")
     tr.add_argument("--config", help="TOML file of TrainConfig keys, with a [network] table for the architecture")
     tr.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key (model.KEY for the architecture); repeatable")

@@ -19,7 +19,8 @@ from scipy import stats
 from groupnav.data.splits import load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
-from groupnav.eval.prediction import displacement_errors, predicted_chunks
+from groupnav.eval.prediction import displacement_errors
+from groupnav.predict.evaluate import predicted_chunks
 
 MASKS = ("classifier", "labels", "zeros", "ones")
 REFERENCES = ("zeros", "labels", "ones", "navigan")
@@ -70,7 +71,7 @@ def groups_ablation(split: str, num_samples: int = 20, seed: int = 0, goal_mode:
     from groupnav.data.paths import data_subdir
     from groupnav.groups.data import SPLIT_SEQUENCE, load_sequences
     from groupnav.groups.labels import window_group_ids
-    from groupnav.eval.tables import protocol_checkpoint
+    from groupnav.predict.tables import protocol_checkpoint
     from groupnav.groups.model import split_model_path
     from groupnav.predict.registry import build_predictor
 

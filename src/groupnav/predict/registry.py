@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, MissingWeights
 from groupnav.predict.base import Predictor
 from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
 
@@ -41,6 +41,20 @@ def _neural(model: str) -> Callable[[str | None, str | None], Predictor]:
     return factory
 
 
+def _intent(split: str | None, checkpoint: str | None) -> Predictor:
+    from groupnav.predict.intent_training import load_intent  # torch only when a neural model is used
+
+    if checkpoint is None:
+        if split is None:
+            raise GroupnavError("model 'group-intent' needs --checkpoint or --weights SPLIT on your own files")
+        path = shipped_weights("group-intent", split)
+        if not path.is_file():
+            raise MissingWeights(f"no shipped group-intent weights for split {split!r} ({path.name}); train them with "
+                                 f"`groupnav predict train --model group-intent --split {split}` and pass --checkpoint")
+        checkpoint = str(path)
+    return load_intent(checkpoint, split)
+
+
 MODELS: dict[str, ModelSpec] = {
     "linear": ModelSpec(lambda split, ckpt: LinearPredictor(), description="least-squares line through the observation"),
     "cv": ModelSpec(lambda split, ckpt: ConstantVelocityPredictor(), description="constant velocity, deterministic"),
@@ -49,6 +63,8 @@ MODELS: dict[str, ModelSpec] = {
     "sgan-p": ModelSpec(_neural("sgan-p"), neural=True, description="Social GAN 20VP (pool_net at the end of observation)"),
     "navigan": ModelSpec(_neural("navigan"), uses_goals=True, neural=True, description="Navi-GAN: intention + social force"),
     "group-navigan": ModelSpec(_neural("group-navigan"), uses_goals=True, neural=True, description="Group-Navi GAN: group pooling"),
+    "group-intent": ModelSpec(_intent, neural=True,
+                              description="ours: a mixture of intentions from the observed scene, group attention"),
 }
 
 

@@ -27,7 +27,7 @@ from tqdm import tqdm
 from groupnav.data.splits import check_split, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
-from groupnav.eval.prediction import evaluate_predictor, goals_for
+from groupnav.predict.evaluate import evaluate_predictor, goals_for
 from groupnav.groups.model import split_model
 from groupnav.overrides import coerce_value
 from groupnav.predict.augment import augment_windows, random_step_goals

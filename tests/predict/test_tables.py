@@ -2,7 +2,7 @@
 
 
 def test_group_percentages_follow_the_labelled_sequences(data_root, groups_dir):
-    from groupnav.eval.tables import group_percentages
+    from groupnav.predict.tables import group_percentages
     from groupnav.groups.data import SPLIT_SEQUENCE
 
     pct = group_percentages(data_root)

@@ -15,7 +15,8 @@ from tqdm import tqdm
 from groupnav.data.splits import SPLITS, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError, MissingWeights
-from groupnav.eval.prediction import FUTURE_GOALS, average_over_splits, evaluate_predictor
+from groupnav.eval.prediction import average_over_splits
+from groupnav.predict.evaluate import FUTURE_GOALS, evaluate_predictor
 from groupnav.groups.model import DEFAULT_MODEL_PATH, default_model, split_model, split_model_path
 from groupnav.predict.base import Predictor
 from groupnav.predict.baselines import NoisyHeadingCVPredictor, tune_heading_noise

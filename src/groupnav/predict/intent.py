@@ -1,0 +1,192 @@
+"""Group-intent (ours): a multimodal intention model with group attention.
+
+Group-Navi GAN conditions its generator on one goal per pedestrian, which on data sets
+must come from the future (its oracle rows) or from constant velocity (its honest
+rows, where its samples collapse onto that goal). Here nobody's goal comes from the
+future: each pedestrian's intention is a mixture of ``modes`` paths, learned from the
+observed scene, each with a Gaussian spread of its endpoint that widens along the path.
+
+- Each agent is seen in its own frame (origin at its last position, x along its last
+  heading): its 7 observed displacements, and every other agent's offset, velocity,
+  heading agreement and I_ij (same social group).
+- Two attentions over the others: one over everyone (social), one over the agent's own
+  group only (I_ij = 1): with the zero mask the group branch hears nothing, so whether
+  groups change predictions is measurable (``groupnav predict groups-ablation``).
+- Each mode is a residual path around constant velocity, a mixture weight and an
+  endpoint spread. Training minimises the mixture's negative log-likelihood of the true
+  path plus the best mode's ADE (so the modes spread over the ways people go).
+- Sample 0 (so K = 1) is the most likely mode's path; every further sample draws a mode by
+  its weight and its endpoint offset from that mode's Gaussian, ramped along the path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from groupnav.errors import GroupnavError, check_ranges
+from groupnav.predict.base import Predictor
+
+
+@dataclass(frozen=True)
+class IntentConfig:
+    obs_len: int = 8
+    pred_len: int = 8
+    modes: int = 6
+    hidden: int = 64
+    groups: bool = True  # the group attention branch (False: the social one alone)
+    min_sigma: float = 0.03  # m, floor of every step's spread in the likelihood
+    residual_scale: float = 0.1  # m per step of one unit of the head's residual output
+
+    def __post_init__(self) -> None:
+        check_ranges(self, "model", positive=("obs_len", "pred_len", "modes", "hidden", "min_sigma",
+                                              "residual_scale"))
+        if self.obs_len < 2:
+            raise GroupnavError(f"model.obs_len must be at least 2 (a heading needs two samples), got {self.obs_len}")
+
+
+def _rotate(d: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """Vectors ``d`` (..., 2) into the frame whose x axis is the unit vector ``u``."""
+    return torch.stack([d[..., 0] * u[..., 0] + d[..., 1] * u[..., 1], d[..., 1] * u[..., 0] - d[..., 0] * u[..., 1]], -1)
+
+
+def _unrotate(d: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    return torch.stack([d[..., 0] * u[..., 0] - d[..., 1] * u[..., 1], d[..., 0] * u[..., 1] + d[..., 1] * u[..., 0]], -1)
+
+
+def agent_frames(obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Origin (last position), heading unit vector and last displacement of every agent of
+    ``obs`` (..., T, 2). The heading is the last step's, else the window's mean step's
+    (someone nearly still), else +x (someone standing)."""
+    last = obs[..., -1, :]
+    step = obs[..., -1, :] - obs[..., -2, :]
+    mean = (obs[..., -1, :] - obs[..., 0, :]) / (obs.shape[-2] - 1)
+    speed, mean_speed = step.norm(dim=-1, keepdim=True), mean.norm(dim=-1, keepdim=True)
+    x = torch.tensor([1.0, 0.0], dtype=obs.dtype)
+    u = torch.where(speed > 0.02, step / speed.clamp_min(1e-9),
+                    torch.where(mean_speed > 0.02, mean / mean_speed.clamp_min(1e-9), x))
+    return last, u, step
+
+
+class IntentNet(nn.Module):
+    def __init__(self, config: IntentConfig) -> None:
+        super().__init__()
+        c, h = config, config.hidden
+        self.config = config
+        self.own = nn.Sequential(nn.Linear(2 * (c.obs_len - 1), h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+        self.pair = nn.Sequential(nn.Linear(7, h), nn.ReLU(), nn.Linear(h, h))
+        self.query, self.key = nn.Linear(h, h), nn.Linear(h, h)
+        self.group_query, self.group_key = nn.Linear(h, h), nn.Linear(h, h)
+        self.head = nn.Sequential(nn.Linear(3 * h, 2 * h), nn.ReLU(), nn.Linear(2 * h, c.modes * (2 * c.pred_len + 3)))
+
+    def _attend(self, query: nn.Linear, key: nn.Linear, own: torch.Tensor, pairs: torch.Tensor,
+                allowed: torch.Tensor) -> torch.Tensor:
+        """Attention of each agent over the others where ``allowed`` (B, N, N); zeros if none."""
+        score = (query(own)[:, :, None] * key(pairs)).sum(-1) / math.sqrt(self.config.hidden)
+        weight = torch.softmax(score.masked_fill(~allowed, -1e9), -1) * allowed.to(own.dtype)
+        return (weight[..., None] * pairs).sum(2)
+
+    def forward(self, obs: torch.Tensor, mask: torch.Tensor, same_group: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """``obs`` (B, N, obs_len, 2), ``mask`` (B, N), ``same_group`` (B, N, N) bool →
+        mode paths (B, N, M, T, 2) and endpoint log-spreads (B, N, M, 2), agent frame;
+        mode logits (B, N, M); the frames' origins and headings (B, N, 2)."""
+        c = self.config
+        b, n = mask.shape
+        last, u, step = agent_frames(obs)
+        own = self.own(_rotate(obs[..., 1:, :] - obs[..., :-1, :], u[..., None, :]).reshape(b, n, -1))
+        ui = u[:, :, None].expand(b, n, n, 2)
+        offset = _rotate(last[:, None] - last[:, :, None], ui)  # (B, i, j, 2): where j is, seen by i
+        velocity = _rotate(step[:, None].expand(b, n, n, 2), ui)
+        agree = (u[:, :, None] * u[:, None]).sum(-1, keepdim=True)
+        group = same_group.to(obs.dtype)[..., None]
+        pairs = self.pair(torch.cat([offset, velocity, offset.norm(dim=-1, keepdim=True), agree, group], -1))
+        others = mask[:, None] & mask[:, :, None] & ~torch.eye(n, dtype=torch.bool)[None]
+        social = self._attend(self.query, self.key, own, pairs, others)
+        mates = self._attend(self.group_query, self.group_key, own, pairs, others & same_group) if c.groups \
+            else torch.zeros_like(social)
+        out = self.head(torch.cat([own, social, mates], -1)).view(b, n, c.modes, 2 * c.pred_len + 3)
+        steps = torch.arange(1, c.pred_len + 1, dtype=obs.dtype)
+        cv = _rotate(step, u)[:, :, None, None] * steps[:, None]  # (B, N, 1, T, 2)
+        paths = cv + out[..., : 2 * c.pred_len].reshape(b, n, c.modes, c.pred_len, 2).cumsum(-2) * c.residual_scale
+        logit = out[..., 2 * c.pred_len]
+        log_sigma = out[..., 2 * c.pred_len + 1:].clamp(-4.0, 2.0)
+        return paths, log_sigma, logit, last, u
+
+
+def _ramp(pred_len: int, dtype: torch.dtype) -> torch.Tensor:
+    return torch.arange(1, pred_len + 1, dtype=dtype) / pred_len
+
+
+def intent_loss(net: IntentNet, obs: torch.Tensor, future: torch.Tensor, mask: torch.Tensor,
+                same_group: torch.Tensor) -> torch.Tensor:
+    """Mixture NLL of the true path (per step, a Gaussian of each mode's spread ramped to
+    its endpoint, floored at ``min_sigma``), per step, plus the best mode's ADE."""
+    c = net.config
+    paths, log_sigma, logit, last, u = net(obs, mask, same_group)
+    truth = _rotate(future - last[..., None, :], u[..., None, :])[:, :, None]  # (B, N, 1, T, 2)
+    sigma = log_sigma.exp()[..., None, :] * _ramp(c.pred_len, obs.dtype)[:, None] + c.min_sigma
+    err = truth - paths
+    log_lik = (-0.5 * (err / sigma) ** 2 - sigma.log() - 0.5 * math.log(2 * math.pi)).sum((-1, -2))
+    nll = -torch.logsumexp(torch.log_softmax(logit, -1) + log_lik, -1)
+    best_ade = err.norm(dim=-1).mean(-1).min(-1).values
+    return nll[mask].mean() / c.pred_len + best_ade[mask].mean()
+
+
+class IntentPredictor(Predictor):
+    """A trained :class:`IntentNet` behind the :class:`Predictor` interface."""
+
+    name = "group-intent"
+    stochastic = True
+    uses_groups = True
+
+    def __init__(self, net: IntentNet) -> None:
+        self.net = net.eval()
+        self.config = net.config
+
+    def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
+        c = self.config
+        if pred_len != c.pred_len or obs.shape[-2] != c.obs_len:
+            raise GroupnavError(f"group-intent was trained for {c.obs_len} → {c.pred_len} steps, asked for "
+                                f"{obs.shape[-2]} → {pred_len}")
+        if same_group is None:
+            raise GroupnavError("group-intent needs the same-group flags (same_group) of each window")
+        rng = rng or np.random.default_rng()
+        gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
+        with torch.no_grad():
+            paths, log_sigma, logit, last, u = self.net(torch.as_tensor(obs, dtype=torch.float32),
+                                                        torch.as_tensor(mask, dtype=torch.bool),
+                                                        torch.as_tensor(same_group, dtype=torch.bool))
+            w, n, modes = logit.shape
+            # sample 0: the most likely mode's path; the others drawn
+            drawn = torch.multinomial(torch.softmax(logit, -1).reshape(-1, modes), max(num_samples - 1, 1),
+                                      replacement=True, generator=gen).view(w, n, -1)[..., : num_samples - 1]
+            pick = torch.cat([logit.argmax(-1)[..., None], drawn], -1)  # (W, N, K)
+            spread = torch.randn(w, n, num_samples, 2, generator=gen) * log_sigma.exp().gather(
+                2, pick[..., None].expand(w, n, num_samples, 2))
+            spread[:, :, 0] = 0.0
+            chosen = paths.gather(2, pick[..., None, None].expand(w, n, pick.shape[-1], pred_len, 2))
+            chosen = chosen + spread[..., None, :] * _ramp(pred_len, chosen.dtype)[:, None]
+            absolute = _unrotate(chosen, u[:, :, None, None]) + last[:, :, None, None]  # (W, N, K, T, 2)
+        return absolute.permute(2, 0, 1, 3, 4).numpy().astype(float)
+
+
+def intent_state(net: IntentNet) -> dict:
+    """What a checkpoint keeps of the model: its config and weights."""
+    return {"model_config": asdict(net.config), "generator": net.state_dict()}
+
+
+def intent_from_state(state: dict, where: str) -> IntentNet:
+    """The model of a checkpoint's ``intent_state``; a mismatch names ``where``."""
+    try:
+        net = IntentNet(IntentConfig(**state["model_config"]))
+        net.load_state_dict(state["generator"])
+    except (KeyError, TypeError, RuntimeError, GroupnavError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise GroupnavError(f"checkpoint {where}: not a group-intent model ({first})") from None
+    if not all(torch.isfinite(p).all() for p in net.state_dict().values()):
+        raise GroupnavError(f"checkpoint {where}: non-finite weights")
+    return net
