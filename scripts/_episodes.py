@@ -8,8 +8,8 @@ import math
 from dataclasses import replace
 from typing import Callable, Iterator
 
-from groupnav.cli import seed_arg
-from groupnav.nav.cli import _nav_config
+from groupnav.cli.args import seed_arg
+from groupnav.cli.nav import _nav_config
 from groupnav.nav.loop import EpisodeResult, StepRecord, run_episode
 from groupnav.report import print_json
 from groupnav.sim.scenario import Scenario

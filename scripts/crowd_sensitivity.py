@@ -34,7 +34,7 @@ import numpy as np
 from _episodes import print_report
 from tqdm import tqdm
 
-from groupnav.cli import seed_arg
+from groupnav.cli.args import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, disturbance, mean_ci95, window_disturbance
 from groupnav.overrides import parse_overrides, settable_fields

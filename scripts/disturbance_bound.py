@@ -36,7 +36,7 @@ import numpy as np
 from _episodes import print_report
 from tqdm import tqdm
 
-from groupnav.cli import seed_arg
+from groupnav.cli.args import seed_arg
 from groupnav.nav.loop import score_records
 from groupnav.planning.spacetime import robot_force
 from groupnav.sim.crowd import SocialForceParams

@@ -23,7 +23,8 @@ from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
 from groupnav.predict.tables import evaluate_split
 from groupnav.predict.checkpoint import load_checkpoint
-from groupnav.predict.registry import model_spec, shipped_weights
+from groupnav.predict.registry import model_spec
+from groupnav.predict.weights import shipped_weights
 
 
 def candidate(path: Path) -> dict:

@@ -19,7 +19,7 @@ from functools import partial
 import numpy as np
 
 import groupnav.nav.planners as planners
-from groupnav.cli import seed_arg
+from groupnav.cli.args import seed_arg
 from groupnav.nav.experiments import run_experiment
 from groupnav.planning.classical import (CONTROLLERS, OrcaConfig, OrcaController, SocialForceController,
                                         SocialForceRobotConfig)

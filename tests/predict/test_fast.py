@@ -8,7 +8,7 @@ from threadpoolctl import threadpool_info
 from groupnav.predict.batching import make_batch
 from groupnav.predict.fast import FastGenerator, _Pool, scene_noise
 from groupnav.predict.neural import GeneratorPredictor, build_networks, load_predictor, model_config
-from groupnav.predict.registry import WEIGHTS_DIR
+from groupnav.predict.weights import WEIGHTS_DIR
 
 VARIANTS = [
     ("sgan", {}),

@@ -22,7 +22,8 @@ from groupnav.eval.navigation import mean_ci95
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.nav.planners import planner as planner_entry
 from groupnav.nav.planners import planner_local_config, planner_social_config
-from groupnav.predict.registry import build_predictor, shipped_weights
+from groupnav.predict.registry import build_predictor
+from groupnav.predict.weights import shipped_weights
 from groupnav.sim.scenario import Scenario
 
 # summary key → (per-episode key, transform)

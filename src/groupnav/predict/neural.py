@@ -14,7 +14,7 @@ from groupnav.predict.base import Predictor
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint
 from groupnav.predict.navigan import NaviGANConfig, NaviGANGenerator
-from groupnav.predict.registry import shipped_weights
+from groupnav.predict.weights import shipped_weights
 from groupnav.predict.sgan import SGANConfig, SGANDiscriminator, SGANGenerator, integrate
 
 if TYPE_CHECKING:

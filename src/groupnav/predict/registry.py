@@ -7,21 +7,14 @@ shipped one for the split when ``checkpoint`` is None).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable
 
 from groupnav.errors import GroupnavError, MissingWeights
 from groupnav.predict.base import Predictor
+from groupnav.predict.weights import shipped_weights
 from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
 
 
-WEIGHTS_DIR = Path(__file__).parent / "weights"
-
-
-def shipped_weights(model: str, split: str, obs_len: int = 8, pred_len: int = 8) -> Path:
-    """Where the shipped checkpoint of ``model`` for ``split`` lies (it may not exist: the
-    baselines have none)."""
-    return WEIGHTS_DIR / f"{model}_{split}_{obs_len}_{pred_len}.pt"
 
 
 @dataclass(frozen=True)

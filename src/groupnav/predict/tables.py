@@ -20,7 +20,8 @@ from groupnav.predict.evaluate import FUTURE_GOALS, evaluate_predictor
 from groupnav.groups.model import DEFAULT_MODEL_PATH, default_model, split_model, split_model_path
 from groupnav.predict.base import Predictor
 from groupnav.predict.baselines import NoisyHeadingCVPredictor, tune_heading_noise
-from groupnav.predict.registry import build_predictor, model_spec, shipped_weights
+from groupnav.predict.registry import build_predictor, model_spec
+from groupnav.predict.weights import shipped_weights
 
 SPLIT_TITLES = {"eth": "ETH", "hotel": "HOTEL", "univ": "UNIV", "zara1": "ZARA1", "zara2": "ZARA2"}
 REDUCTION_TITLES = {"k1": "K=1", "scene_min": "best of {k}, scene-min", "per_ped": "best of {k}, per-ped min"}

@@ -7,7 +7,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from groupnav.cli import checked_type, seed_arg
+from groupnav.cli.args import checked_type, seed_arg
 from groupnav.data.paths import data_subdir
 from groupnav.errors import GroupnavError
 from groupnav.groups.data import SEQUENCES, SPLIT_SEQUENCE, load_sequences

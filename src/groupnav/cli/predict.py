@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from groupnav.cli import seed_arg
-from groupnav.data.cli import add_data_dir_option
+from groupnav.cli.args import seed_arg
+from groupnav.cli.data import add_data_dir_option
 from groupnav.data.splits import SPLITS, check_split
 from groupnav.data.windows import WindowConfig, load_windows
 from groupnav.errors import GroupnavError

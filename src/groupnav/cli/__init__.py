@@ -1,8 +1,8 @@
 """The `groupnav` command line: one entry point, one subcommand per subsystem.
 
-Each subsystem owns its subcommands in its own ``cli`` module, which exposes
-``register(subparsers)``; the parser for each command sets ``func`` to a
-callable taking the parsed namespace and returning an exit code.
+The command line is the top layer: each module here (``groupnav.cli.nav`` for ``groupnav
+nav``, ...) exposes ``register(subparsers)``, and the parser of each command sets ``func``
+to a callable taking the parsed namespace and returning an exit code.
 """
 
 from __future__ import annotations
@@ -10,43 +10,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from typing import Callable, TypeVar
 
 from groupnav import __version__
 from groupnav.errors import GroupnavError
 
-T = TypeVar("T")
-
-# Modules whose ``register`` adds subcommands; a module that is not there yet is skipped.
-COMMAND_MODULES = (
-    "groupnav.data.cli",
-    "groupnav.predict.cli",
-    "groupnav.groups.cli",
-    "groupnav.sim.cli",
-    "groupnav.nav.cli",
-    "groupnav.demo",
-    "groupnav.integrations.cli",
-    "groupnav.bench.cli",
-)
-
-
-def checked_type(parse: Callable[[str], T], valid: Callable[[T], bool], expected: str) -> Callable[[str], T]:
-    """An argparse ``type``: ``parse`` the text and keep it only if ``valid``, else a usage error
-    "expected <expected>, got '<text>'"."""
-    def convert(text: str) -> T:
-        try:
-            value = parse(text)
-        except ValueError:
-            value = None
-        if value is None or not valid(value):
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
-        return value
-
-    return convert
-
-
-# The type of every --seed: numpy's generators take integers >= 0 only.
-seed_arg = checked_type(int, lambda v: v >= 0, "an integer >= 0")
+# Modules whose ``register`` adds subcommands, in the order of ``groupnav --help``.
+COMMAND_MODULES = ("data", "predict", "groups", "sim", "nav", "demo", "replay", "bench")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,13 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"groupnav {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
-        module.register(subparsers)
+        importlib.import_module(f"groupnav.cli.{name}").register(subparsers)
     return parser
 
 

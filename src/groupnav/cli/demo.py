@@ -16,7 +16,7 @@ import json
 import time
 from pathlib import Path
 
-from groupnav.cli import seed_arg
+from groupnav.cli.args import seed_arg
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.nav.planners import parse_planners

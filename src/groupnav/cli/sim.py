@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from groupnav.cli import seed_arg
+from groupnav.cli.args import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.perception import DetectorConfig, Perception

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from groupnav.cli import seed_arg
+from groupnav.cli.args import seed_arg
 from groupnav.report import markdown_table, print_json
 
 

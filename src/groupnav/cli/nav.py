@@ -7,7 +7,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from groupnav.cli import seed_arg
+from groupnav.cli.args import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
