@@ -16,6 +16,7 @@ import json
 import time
 from pathlib import Path
 
+from groupnav.atomic import write_text
 from groupnav.cli import seed_arg
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.loop import NavConfig, parse_planners, run_episode
@@ -51,8 +52,8 @@ def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple
                              scenario.segments(), every=3, title=shown, followed=results[shown].followed))
     metrics = {p: r.metrics for p, r in results.items()}
     table = markdown_table(["metric", *planners], [[k, *(_fmt(metrics[p][k]) for p in planners)] for k in SHOWN])
-    (out / "metrics.md").write_text(f"# {scenario.name}, seed {seed}\n\n{table}\n")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_text(out / "metrics.md", f"# {scenario.name}, seed {seed}\n\n{table}\n")
+    write_text(out / "metrics.json", json.dumps(metrics, indent=2))
     files += [out / "metrics.md", out / "metrics.json"] + ([] if recorder is None else [recorder.path])
     return {"out_dir": str(out), "files": [str(f) for f in files], "metrics": metrics, "table": table}
 

@@ -22,6 +22,7 @@ from typing import Iterable, Iterator
 import numpy as np
 import torch
 
+from groupnav.atomic import atomic_open, write_text
 from groupnav.errors import DataFormatError, GroupnavError
 from groupnav.integrations import plan_groups, require
 from groupnav.perception.pipeline import Perception
@@ -234,11 +235,11 @@ def write_outputs(result: ReplayResult, out_dir: str | Path) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tracks, plans, summary = out / "tracks.csv", out / "plans.jsonl", out / "summary.json"
-    with tracks.open("w", newline="") as f:
+    with atomic_open(tracks, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["stamp", "track_id", "x", "y", "vx", "vy", "group"])
         writer.writerows(result.tracks)
-    with plans.open("w") as f:
+    with atomic_open(plans, "w") as f:
         f.writelines(json.dumps(p) + "\n" for p in result.plans)
-    summary.write_text(json.dumps(result.summary, indent=2))
+    write_text(summary, json.dumps(result.summary, indent=2))
     return [tracks, plans, summary]

@@ -7,6 +7,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from groupnav.atomic import write_text
 from groupnav.cli import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
@@ -120,7 +121,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
     text = render(results, command.strip())
     if args.doc:
         Path(args.doc).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.doc).write_text(text + "\n")
+        write_text(args.doc, text + "\n")
     if args.json:
         print_json({"results": results, "doc": args.doc})
     else:

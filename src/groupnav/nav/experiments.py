@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 import traceback
 from dataclasses import asdict, fields, is_dataclass, replace
 from functools import cache
@@ -13,6 +14,7 @@ from pathlib import Path
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
+from groupnav.atomic import append_line, safe_name, write_text
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import mean_ci95
 from groupnav.nav.loop import PLANNERS, NavConfig, planner_local_config, planner_spec, run_episode
@@ -117,41 +119,84 @@ def fingerprint(scenario: Scenario, config: NavConfig) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def _done_records(path: Path, stamp: dict, seeds: list[int]) -> list[dict]:
+    """The records of ``seeds`` that an earlier, interrupted run of the same configuration and
+    code (``stamp``) left in ``path``; lines cut short or of another run are reported and
+    left to be run again."""
+    if not path.is_file():
+        return []
+    wanted, done, damaged = set(seeds), {}, 0
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        try:
+            record = json.loads(line)
+            ok = (isinstance(record, dict) and record.get("run") == stamp and record.get("seed") in wanted
+                  and (record.get("status") == "failed" or record.get("status") == "ok"
+                       and isinstance(record.get("metrics"), dict) and set(SUMMARY_KEYS.values()) <= set(record["metrics"])))
+        except json.JSONDecodeError:
+            damaged, ok = damaged + 1, False
+        if ok:
+            done[record["seed"]] = record
+    if damaged:
+        print(f"groupnav: note: {path}: {damaged} damaged line(s) (an interrupted write); their episodes run "
+              "again", file=sys.stderr)
+    return [done[s] for s in seeds if s in done]
+
+
 def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 0, workers: int = 1,
                    out: str | Path | None = None, progress: bool = True, config: NavConfig | None = None,
                    backend: str = "loky") -> dict:
     """``workers`` episodes at a time on the joblib ``backend`` (``workers`` -1: all cores,
-    or all of a Ray cluster's)."""
+    or all of a Ray cluster's). With ``out``, each episode's record is appended to
+    ``<scenario>_<planner>_episodes.jsonl`` as it ends, and a run interrupted before its
+    summary resumes from there: the seeds that file holds for this configuration and code
+    are not run again."""
     config = replace(config or NavConfig(), planner=planner)
     predictor = planner_spec(planner).predictor
     if predictor is not None:  # a missing or unreadable checkpoint is refused once, not failed in every episode
         build_predictor(predictor, config.predictor_split, config.predictor_checkpoint)
+    seeds = [seed + k for k in range(episodes)]
+    stamp = {"fingerprint": fingerprint(scenario, config), "code": code_digest()}
+    records: list[dict] = []
     if out is not None:  # before the sweep: a folder that cannot be made fails now, not after it
+        stem = f"{safe_name(scenario.name, 'scenario name')}_{planner}"
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-    seeds = [seed + k for k in range(episodes)]
-    bar = dict(desc=f"{planner} {scenario.name}", total=episodes, disable=not progress)
-    if workers == 1:
-        records = [_episode(scenario, s, config) for s in tqdm(seeds, **bar)]
+        jsonl = out / f"{stem}_episodes.jsonl"
+        records = _done_records(jsonl, stamp, seeds)
+        # what is kept, rewritten whole (damaged or foreign lines dropped), then each new record appended
+        write_text(jsonl, "".join(json.dumps(r) + "\n" for r in records))
+    done = {r["seed"] for r in records}
+    todo = [s for s in seeds if s not in done]
+    bar = dict(desc=f"{planner} {scenario.name}", total=episodes, initial=len(done), disable=not progress)
+
+    def keep(record: dict) -> None:
+        record["run"] = stamp
+        if out is not None:
+            append_line(jsonl, json.dumps(record))
+        records.append(record)
+
+    if workers == 1 or not todo:
+        for s in tqdm(todo, **bar):
+            keep(_episode(scenario, s, config))
     else:
-        jobs = (delayed(_episode)(scenario, s, config) for s in seeds)
+        jobs = (delayed(_episode)(scenario, s, config) for s in todo)
         with parallel_config(backend=_backend(backend), n_jobs=workers):
-            records = list(tqdm(Parallel(return_as="generator")(jobs), **bar))  # in seed order
+            for record in tqdm(Parallel(return_as="generator")(jobs), **bar):  # in seed order
+                keep(record)
+    records.sort(key=lambda r: r["seed"])
     summary = {
         "scenario": scenario.name,
         "planner": planner,
         "episodes": episodes,
         "seed": seed,
-        "fingerprint": fingerprint(scenario, config),
-        "code": code_digest(),
+        "fingerprint": stamp["fingerprint"],
+        "code": stamp["code"],
         "failed_episodes": sum(r["status"] != "ok" for r in records),
         "metrics": summarise(records),
     }
     if out is not None:
-        with (out / f"{scenario.name}_{planner}_episodes.jsonl").open("w") as f:
-            for r in records:
-                f.write(json.dumps(r) + "\n")
-        (out / f"{scenario.name}_{planner}_summary.json").write_text(json.dumps(summary, indent=2))
+        write_text(jsonl, "".join(json.dumps(r) + "\n" for r in records))  # in seed order
+        write_text(out / f"{stem}_summary.json", json.dumps(summary, indent=2))
     return summary
 
 

@@ -10,7 +10,10 @@ With ``any_code`` a summary of other code is reused too, and the report marks it
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
+
+from groupnav.atomic import safe_name
 
 from groupnav.nav.experiments import code_digest, fingerprint, run_experiment
 from groupnav.nav.loop import NavConfig
@@ -32,14 +35,33 @@ def sweep(planners: list[str], scenarios: list[str], episodes: int, seed: int, w
     for name in scenarios:
         scenario = load_scenario(name)
         for planner in planners:
-            path = out / f"{scenario.name}_{planner}_summary.json"
-            summary = json.loads(path.read_text()) if path.is_file() else None
+            path = out / f"{safe_name(scenario.name, 'scenario name')}_{planner}_summary.json"
+            summary = _read_summary(path)
             if (summary is None or summary.get("episodes") != episodes or summary.get("seed") != seed
                     or summary.get("fingerprint") != fingerprint(scenario, NavConfig(planner=planner))
                     or not (any_code or summary.get("code") == code_digest())):
                 summary = run_experiment(scenario, planner, episodes, seed, workers, out, progress, backend=backend)
             results.setdefault(scenario.name, {})[planner] = summary
     return results
+
+
+def _read_summary(path: Path) -> dict | None:
+    """The summary at ``path``; None when there is none or it is damaged (cut short by a
+    crash, edited), which is said on stderr: the cell is then run again."""
+    if not path.is_file():
+        return None
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8", errors="replace"))
+    except json.JSONDecodeError as exc:
+        summary, problem = None, f"not JSON ({exc})"
+    else:
+        complete = isinstance(summary, dict) and isinstance(summary.get("metrics"), dict) and isinstance(
+            summary.get("failed_episodes"), int)
+        problem = "" if complete else "not a run summary"
+    if problem:
+        print(f"groupnav: note: {path}: {problem}; running its cell again", file=sys.stderr)
+        return None
+    return summary
 
 
 NOT_RECORDED = {"mean": None, "ci95": [None, None]}  # a metric added after the summary was written

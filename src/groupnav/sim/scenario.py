@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from groupnav.atomic import is_safe_name
 from groupnav.errors import GroupnavError
 from groupnav.perception.types import point_segment_distance
 
@@ -403,6 +404,8 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     """Builds a :class:`Scenario` from parsed TOML, checking every key (``source`` names the file)."""
     t = _Table(data, "", source)
     name = t.string("name", Path(source).stem)
+    if not is_safe_name(name):
+        raise t._fail("name", "a name with no path separator (it names the output files)", name)
     at = t.table("area")
     area = (at.number("width", lo=0.5, strict_lo=True), at.number("height", lo=0.5, strict_lo=True))
     boundary = at.boolean("boundary_walls", True)
