@@ -13,7 +13,7 @@ import sys
 from typing import Callable, TypeVar
 
 from groupnav import __version__
-from groupnav.errors import GroupnavError
+from groupnav.errors import GroupnavError, range_problem
 
 T = TypeVar("T")
 
@@ -47,6 +47,14 @@ def checked_type(parse: Callable[[str], T], valid: Callable[[T], bool], expected
 
 # The type of every --seed: numpy's generators take integers >= 0 only.
 seed_arg = checked_type(int, lambda v: v >= 0, "an integer >= 0")
+
+
+def number_arg(low: float | None = None, high: float | None = None, low_open: bool = False) -> Callable[[str], float]:
+    """An argparse ``type`` for a float flag: a finite number in [low, high] (``low_open``:
+    (low, high]), by the test configs use (``errors.range_problem``); NaN and infinities never pass."""
+    bounds = ([] if low is None else [f"{'>' if low_open else '>='} {low:g}"]) + ([] if high is None else [f"<= {high:g}"])
+    return checked_type(float, lambda v: not range_problem(v, low, high, low_open),
+                        " ".join(["a finite number", " and ".join(bounds)]).strip())
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,5 +1,10 @@
 """User-facing errors: the CLI prints them without a traceback and exits 2."""
 
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
 
 class GroupnavError(Exception):
     """A mistake in the user's input (file, flag, config) with a message saying how to fix it."""
@@ -13,11 +18,26 @@ class MissingWeights(GroupnavError):
     """A neural model has no trained weights for the requested split; the message names the command that trains them."""
 
 
-def check_ranges(config: object, section: str, positive: tuple[str, ...] = (), non_negative: tuple[str, ...] = ()) -> None:
+def range_problem(value: float, low: float | None = None, high: float | None = None, low_open: bool = False) -> str:
+    """'' when ``value`` is a finite number in [low, high] (``low_open``: (low, high]), else what it
+    must be ("> 0", "<= 3600", "finite"). The one test behind check_ranges and the CLI's number
+    flags; NaN fails every bound, infinities fail "finite" where no bound catches them."""
+    if low is not None and not (value > low if low_open else value >= low):
+        return f"{'>' if low_open else '>='} {low:g}"
+    if high is not None and not value <= high:
+        return f"<= {high:g}"
+    return "" if math.isfinite(value) else "finite"
+
+
+def check_ranges(config: object, section: str, positive: tuple[str, ...] = (), non_negative: tuple[str, ...] = (),
+                 finite: tuple[str, ...] = (), at_most: Mapping[str, float] | None = None) -> None:
     """Refuse a config (a dataclass) with a field outside its range, naming it as ``--set``
-    does (``section.field``). A field that is None is off and passes; NaN fails both tests."""
-    for names, low_ok, want in ((positive, lambda v: v > 0, "> 0"), (non_negative, lambda v: v >= 0, ">= 0")):
+    does (``section.field``): ``positive`` fields > 0, ``non_negative`` >= 0, ``finite`` of
+    either sign, each also at most ``at_most[field]`` where given. NaN and infinities fail
+    every field named. A field that is None is off and passes."""
+    at_most = at_most or {}
+    for names, low, low_open in ((positive, 0, True), (non_negative, 0, False), (finite, None, False)):
         for name in names:
             value = getattr(config, name)
-            if value is not None and not low_ok(value):
-                raise GroupnavError(f"{section}.{name} must be {want}, got {value}")
+            if value is not None and (problem := range_problem(value, low, at_most.get(name), low_open)):
+                raise GroupnavError(f"{section}.{name} must be {problem}, got {value}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import fields
 
@@ -24,11 +25,16 @@ def coerce_value(name: str, raw: str, kind: type):
                 raise ValueError
             return raw.lower() in ("true", "1")
         if kind is tuple:
-            return tuple(float(x) for x in raw.split(","))
-        return kind(raw)
+            value = tuple(float(x) for x in raw.split(","))
+        else:
+            value = kind(raw)
+        if kind in (float, tuple) and not all(map(math.isfinite, value if kind is tuple else (value,))):
+            raise ValueError  # float() reads nan and inf
+        return value
     except ValueError:
         article = "an" if kind.__name__[0] in "aeiou" else "a"
         expected = "comma-separated numbers" if kind is tuple else f"{article} {kind.__name__}"
+        expected += " (not nan or inf)" if kind in (float, tuple) else ""
         raise GroupnavError(f"--set {name}={raw}: expected {expected}") from None
 
 

@@ -25,6 +25,8 @@ def test_reads_tabs_and_spaces_and_skips_blank_lines(tmp_path):
         ("0\t1\tabc\t2.0", "expected 4 numeric columns (frame ped x y), got '0\\t1\\tabc\\t2.0'"),
         ("0\t1\tnan\t2.0", "finite"),
         ("0\t1\tinf\t2.0", "finite"),
+        ("0\t1\t1e300\t2.0", "with coordinates within ±1e+06 m"),
+        ("0\t1\t1.0\t-2e6", "with coordinates within ±1e+06 m"),
     ],
 )
 def test_bad_line_names_file_and_line(tmp_path, bad_line, fragment):

@@ -74,8 +74,11 @@ def test_cli_json_summary(tmp_path, capsys, monkeypatch):
     base = ["nav", "run", "--scenario", str(scenario), "--planner", "direct", "--episodes", "1", "--json"]
     assert main([*base, "--disturbance-window", "0"]) == 0
     assert json.loads(capsys.readouterr().out)["metrics"]["disturbance_window"]["mean"] is None
-    assert main([*base, "--disturbance-window", "-1"]) == 2
-    assert "--disturbance-window: expected seconds >= 0" in capsys.readouterr().err
+    for bad in ("-1", "nan", "inf"):
+        with pytest.raises(SystemExit) as exit_:
+            main([*base, "--disturbance-window", bad])
+        assert exit_.value.code == 2
+        assert f"--disturbance-window: expected a finite number >= 0, got '{bad}'" in capsys.readouterr().err
 
 
 def test_oracle_tracks_are_the_true_histories():

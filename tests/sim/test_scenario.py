@@ -62,8 +62,19 @@ def test_random_scenarios_always_place(seed):
 
 
 def test_random_refuses_what_cannot_fit():
-    with pytest.raises(GroupnavError, match="cannot place"):
+    with pytest.raises(GroupnavError, match="cannot place 200 groups of 4 .*: only [0-9]+ fit, each kept 3.05 m"):
         random_scenario(200, 4, seed=0)
+    with pytest.raises(GroupnavError, match="at most 1000 people"):
+        random_scenario(1001, 1, seed=0)
+
+
+def test_random_fills_a_crowded_area_to_its_capacity():
+    """Where 2000 random draws find no room, the free points of a grid are drawn among, so a
+    20 m x 10 m area takes 200 individuals (where draws alone placed about 100)."""
+    p = place(random_scenario(200, 1, seed=0))
+    assert len(p.positions) == 200 and _min_gap(p) >= 0
+    with pytest.raises(GroupnavError, match="only 2[0-9][0-9] fit"):
+        random_scenario(400, 1, seed=0)
 
 
 def test_load_by_path_and_heading_goal(tmp_path):
@@ -84,6 +95,13 @@ def test_load_by_path_and_heading_goal(tmp_path):
         (("[robot]\n", "[robot]\nmax_speed = 0\n"), "'robot.max_speed' must be a number > 0"),
         (('name = "mini"', 'name = "mini"\non_goal = "vanish"'), "'on_goal' must be a string among respawn, leave"),
         (('name = "mini"', 'name = "mini"\nrespawn_clearance = -1'), "'respawn_clearance' must be a number >= 0"),
+        (('name = "mini"', 'name = "mini"\nduration = 1e308'), "'duration' must be a number > 0 and <= 3600.0"),
+        (('name = "mini"', 'name = "mini"\nduration = nan'), "'duration' must be a number > 0 and <= 3600.0"),
+        (("width = 10.0", "width = 1e308"), "'area.width' must be a number > 0.5 and <= 1000.0"),
+        (("height = 6.0", "height = 3000.0"), "'area.height' must be a number > 0.5 and <= 1000.0"),
+        (("size = 3", "size = 1000000"), "'groups[0].size' must be an integer >= 2 and <= 1000"),
+        (("heading_deg = 90", "heading_deg = 90\n[[groups]]\nsize = 998\nstart = [5.0, 3.0]\nheading_deg = 0"),
+         "1001 people in the groups and individuals; at most 1000"),
     ],
 )
 def test_bad_files_name_key_and_expectation(tmp_path, edit, message):

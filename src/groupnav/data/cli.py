@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from tqdm import tqdm
 
+from groupnav.data import pinned
 from groupnav.data.paths import data_subdir
 from groupnav.data.splits import PART_DIRS, PARTS, SPLITS, load_split, part_files
 from groupnav.data.trajectories import read_trajectory_file
@@ -35,10 +37,18 @@ def check_data(data_dir: str | None, obs_len: int = 8, progress: bool = True) ->
 
 def _cmd_check(args: argparse.Namespace) -> int:
     result = check_data(args.data_dir, progress=not args.json)
+    result["differences"] = None if args.custom else pinned.differences(result["files"], result["splits"])
+    code = 1 if result["differences"] else 0
+    for line in result["differences"] or ():
+        print(f"groupnav: data check: {line}", file=sys.stderr)
+    if code:
+        print(f"groupnav: data check: {len(result['differences'])} difference(s) from the Social GAN files; "
+              "for other data, pass --custom", file=sys.stderr)
     if args.json:
         print_json(result)
-        return 0
-    print(f"data: {result['data_dir']} — {len(result['files'])} files, all lines valid\n")
+        return code
+    pinned_note = "" if args.custom or code else ", files and counts as the Social GAN protocol pins them"
+    print(f"data: {result['data_dir']} — {len(result['files'])} files, all lines valid{pinned_note}\n")
     print(markdown_table(["file", "folder", "rows", "frames", "pedestrians"],
                          [[f["name"], f["part"], f["rows"], f["frames"], f["peds"]] for f in result["files"]]))
     print("\nwindows per split (sequences / pedestrian-trajectories):\n")
@@ -47,7 +57,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         for horizon, parts in horizons.items():
             rows.append([split, horizon] + [f"{parts[p]['sequences']} / {parts[p]['peds']}" for p in PARTS])
     print(markdown_table(["split", "obs+pred", *PARTS], rows))
-    return 0
+    return code
 
 
 def add_data_dir_option(parser: argparse.ArgumentParser) -> None:
@@ -59,5 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = data.add_subparsers(dest="data_command", metavar="SUBCOMMAND", required=True)
     check = sub.add_parser("check", help="validate all ETH/UCY files and count windows per split")
     add_data_dir_option(check)
+    check.add_argument("--custom", action="store_true", help="data of your own: do not compare the files and "
+                       "counts with the Social GAN protocol's (exit 1 where they differ)")
     check.add_argument("--json", action="store_true", help="print the counts as JSON")
     check.set_defaults(func=_cmd_check)

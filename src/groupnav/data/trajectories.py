@@ -17,6 +17,10 @@ import numpy as np
 
 from groupnav.errors import DataFormatError, GroupnavError
 
+# m: scenes are tens of metres across; beyond this a coordinate is a corrupt value, and its
+# squares (distances, losses) would overflow to inf.
+MAX_COORDINATE = 1e6
+
 
 @dataclass(frozen=True)
 class TrajectoryFile:
@@ -45,6 +49,9 @@ def _parse_line(path: Path, lineno: int, line: str) -> tuple[float, float, float
         raise DataFormatError(f"{path}:{lineno}: {expected}, got {line.strip()!r}") from None
     if not all(math.isfinite(v) for v in values):
         raise DataFormatError(f"{path}:{lineno}: {expected} with finite values, got {line.strip()!r}")
+    if abs(values[2]) > MAX_COORDINATE or abs(values[3]) > MAX_COORDINATE:
+        raise DataFormatError(f"{path}:{lineno}: {expected} with coordinates within ±{MAX_COORDINATE:g} m, got "
+                              f"{line.strip()!r}")
     return values  # type: ignore[return-value]
 
 

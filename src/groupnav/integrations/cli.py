@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from groupnav.cli import seed_arg
+from groupnav.cli import number_arg, seed_arg
 from groupnav.report import markdown_table, print_json
 
 
@@ -35,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("bag", help="a ROS 1 .bag file or a ROS 2 bag folder")
     p.add_argument("--scan-topic", default="/scan", help="sensor_msgs/LaserScan topic (default /scan)")
     p.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry topic (default /odom)")
-    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), required=True,
+    p.add_argument("--goal", type=number_arg(), nargs=2, metavar=("X", "Y"), required=True,
                    help="the robot's goal in the odometry frame (m)")
     p.add_argument("--map", help="prior map: a segments file (x1 y1 x2 y2 per line) or a scenario (TOML or "
                    "built-in name); default none: every return is a person candidate")

@@ -8,7 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from groupnav.atomic import write_text
-from groupnav.cli import seed_arg
+from groupnav.cli import number_arg, seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
@@ -59,8 +59,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     parse_planners(args.planner)
     _check_counts(args)
     scenario = load_scenario(args.scenario)
-    if args.disturbance_window < 0:
-        raise GroupnavError(f"--disturbance-window: expected seconds >= 0, got {args.disturbance_window}")
     config = replace(_nav_config(args), disturbance_window=args.disturbance_window)
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
         with McapRecorder(args.mcap, scenario.segments()) as recorder:
@@ -151,7 +149,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE|detector.KEY=VALUE",
                      help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig), "
                      "local planner (LocalPlannerConfig) or person detector (DetectorConfig) setting, repeatable")
-    run.add_argument("--disturbance-window", type=float, default=NavConfig.disturbance_window, metavar="S",
+    run.add_argument("--disturbance-window", type=number_arg(0), default=NavConfig.disturbance_window, metavar="S",
                      help="seconds between the robot-free branches of the disturbance_window metric (0: none)")
     run.set_defaults(func=_cmd_run)
 

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from groupnav.cli import seed_arg
+from groupnav.cli import number_arg, seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.overrides import parse_overrides, settable_fields
 from groupnav.perception import DetectorConfig, Perception
@@ -21,7 +21,8 @@ from groupnav.perception.tracker import TrackerConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.lidar import LidarConfig
 from groupnav.sim.robot import drive_to_goal
-from groupnav.sim.scenario import Scenario, builtin_names, load_scenario, place, random_scenario
+from groupnav.sim.scenario import (MAX_DURATION, MAX_SIDE, Scenario, builtin_names, load_scenario, place,
+                                   random_scenario)
 from groupnav.sim.track_eval import run_tracking_episode
 from groupnav.sim.world import PoseNoise, World
 
@@ -34,14 +35,13 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     if args.scenario == "random":
         if args.groups is None or args.group_size is None:
             raise GroupnavError("--scenario random needs --groups N and --group-size M")
-        scenario = random_scenario(args.groups, args.group_size, seed=args.seed if args.seed is not None else 0)
+        area = {} if args.area is None else {"area": tuple(args.area)}
+        scenario = random_scenario(args.groups, args.group_size, seed=args.seed if args.seed is not None else 0, **area)
     else:
-        if args.groups is not None or args.group_size is not None:
-            raise GroupnavError("--groups/--group-size only apply to --scenario random")
+        if args.groups is not None or args.group_size is not None or args.area is not None:
+            raise GroupnavError("--groups/--group-size/--area only apply to --scenario random")
         scenario = load_scenario(args.scenario, seed=args.seed)
     if getattr(args, "duration", None) is not None:
-        if args.duration <= 0:
-            raise GroupnavError(f"--duration must be > 0, got {args.duration}")
         scenario = replace(scenario, duration=args.duration)
     return scenario
 
@@ -52,7 +52,10 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed_arg, help="episode seed (default: the scenario's)")
     p.add_argument("--groups", type=int, help="number of groups (--scenario random)")
     p.add_argument("--group-size", type=int, help="people per group (--scenario random)")
-    p.add_argument("--duration", type=float, help="episode length in seconds (default: the scenario's)")
+    p.add_argument("--area", type=number_arg(0.5, MAX_SIDE, low_open=True), nargs=2, metavar=("W", "H"),
+                   help="area width and height in m (--scenario random; default 20 10)")
+    p.add_argument("--duration", type=number_arg(0, MAX_DURATION, low_open=True),
+                   help="episode length in seconds (default: the scenario's)")
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -194,8 +197,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--pose-yaw-std-deg", type=float, default=PoseNoise.yaw_std_deg,
                    help="localisation heading error std in degrees (default %(default)s)")
     q.add_argument("--legs", action="store_true", help="people appear to the lidar as two legs (the detector then pairs clusters within 0.45 m)")
-    q.add_argument("--radius", type=float, default=10.0, help="evaluate pedestrians within this range (m)")
-    q.add_argument("--threshold", type=float, default=0.5, help="match distance (m)")
+    q.add_argument("--radius", type=number_arg(0, low_open=True), default=10.0,
+                   help="evaluate pedestrians within this range (m)")
+    q.add_argument("--threshold", type=number_arg(0, low_open=True), default=0.5, help="match distance (m)")
     q.add_argument("--details", action="store_true", help="with --json: add misses, false positives, counts and "
                    "the detections' distance to the nearest true centre")
     q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE|detector.KEY=VALUE",

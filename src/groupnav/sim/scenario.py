@@ -25,6 +25,13 @@ from groupnav.errors import GroupnavError
 from groupnav.perception.types import point_segment_distance
 
 ON_GOAL = ("respawn", "leave")
+# Bounds that keep any scenario's memory and run time finite and small: an hour-long episode
+# is 36,000 steps, a 1 km side a reachability grid of at most GRID_CELLS cells, and the
+# crowd's pairwise forces grow with the square of its people.
+MAX_DURATION = 3600.0  # s
+MAX_SIDE = 1000.0  # m, the area's width and height
+MAX_PEOPLE = 1000
+GRID_CELLS = 1_000_000  # the reachability check's grid; coarser than 0.1 m only above 100 m x 100 m
 
 
 class ScenarioWarning(UserWarning):
@@ -240,6 +247,7 @@ def _start_problem(label, starts, radii, segs, area, taken_pos, taken_r, taken_l
 
 def _free_components(scenario: Scenario, segs: np.ndarray, clearance: float, cell: float = 0.1):
     w, h = scenario.area
+    cell = max(cell, math.sqrt(w * h / GRID_CELLS))
     xs = np.arange(cell / 2, w, cell)
     ys = np.arange(cell / 2, h, cell)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
@@ -319,10 +327,11 @@ class _Table:
             raise self._fail(key, expected, v)
         return float(v)
 
-    def integer(self, key: str, default: Any = ..., lo: int | None = None) -> int:
+    def integer(self, key: str, default: Any = ..., lo: int | None = None, hi: int | None = None) -> int:
         v = self.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, int) or (lo is not None and v < lo):
-            raise self._fail(key, "an integer" + (f" >= {lo}" if lo is not None else ""), v)
+        if isinstance(v, bool) or not isinstance(v, int) or (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise self._fail(key, "an integer" + (f" >= {lo}" if lo is not None else "") + (
+                f" and <= {hi}" if hi is not None else ""), v)
         return int(v)
 
     def boolean(self, key: str, default: Any = ...) -> bool:
@@ -370,7 +379,7 @@ def _point_in_area(t: _Table, key: str, area: tuple[float, float], default: Any 
 
 
 def _read_group(t: _Table, area: tuple[float, float], individual: bool) -> GroupSpec:
-    size = 1 if individual else t.integer("size", lo=2)
+    size = 1 if individual else t.integer("size", lo=2, hi=MAX_PEOPLE)
     start = _point_in_area(t, "start", area, None)
     region = t.vector("start_region", 4, None) if not individual else None
     if (start is None) == (region is None):
@@ -407,7 +416,8 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     if not is_safe_name(name):
         raise t._fail("name", "a name with no path separator (it names the output files)", name)
     at = t.table("area")
-    area = (at.number("width", lo=0.5, strict_lo=True), at.number("height", lo=0.5, strict_lo=True))
+    area = (at.number("width", lo=0.5, hi=MAX_SIDE, strict_lo=True),
+            at.number("height", lo=0.5, hi=MAX_SIDE, strict_lo=True))
     boundary = at.boolean("boundary_walls", True)
     at.finish()
     walls = []
@@ -435,7 +445,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         individuals=tuple(_read_group(g, area, True) for g in t.tables("individuals")),
         walls=tuple(walls),
         boundary_walls=boundary,
-        duration=t.number("duration", Scenario.duration, lo=0, strict_lo=True),
+        duration=t.number("duration", Scenario.duration, lo=0, hi=MAX_DURATION, strict_lo=True),
         dt=t.number("dt", Scenario.dt, lo=0.001, hi=0.1),
         seed=t.integer("seed", Scenario.seed, lo=0),
         on_goal=t.string("on_goal", Scenario.on_goal, choices=ON_GOAL),
@@ -444,6 +454,9 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         description=t.string("description", ""),
     )
     t.finish()
+    people = sum(g.size for g in scenario.groups) + len(scenario.individuals)
+    if people > MAX_PEOPLE:
+        raise GroupnavError(f"{source}: {people} people in the groups and individuals; at most {MAX_PEOPLE}")
     return scenario
 
 
@@ -471,8 +484,11 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
     else:
         res = _builtin_dir() / f"{text_name}.toml"
         if not res.is_file():
-            raise GroupnavError(
-                f"unknown scenario '{text_name}': give a TOML path or one of {', '.join(builtin_names())}")
+            files = ", ".join(n for n in builtin_names() if n != "random")
+            if text_name == "random":
+                raise GroupnavError(f"scenario 'random' is drawn only by `groupnav sim` (with --groups and --group-size); "
+                                    f"here give a TOML path (write one with its groups) or one of {files}")
+            raise GroupnavError(f"unknown scenario '{text_name}': give a TOML path or one of {files}")
         source, raw = f"built-in scenario {text_name}", res.read_bytes()
     try:
         data = tomllib.loads(raw.decode("utf-8"))
@@ -490,8 +506,9 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
     groups (nor a group and the robot) come closer than their extents allow,
     so the result always places. Raises if the area cannot hold them.
     """
-    if n_groups < 0 or group_size < 1:
-        raise GroupnavError(f"--groups must be >= 0 and --group-size >= 1, got {n_groups} and {group_size}")
+    if n_groups < 0 or group_size < 1 or n_groups * group_size > MAX_PEOPLE:
+        raise GroupnavError(f"--groups must be >= 0 and --group-size >= 1, at most {MAX_PEOPLE} people in all, got "
+                            f"{n_groups} and {group_size}")
     rng = np.random.default_rng(seed)
     w, h = area
     spacing, rmax = GroupSpec.spacing, GroupSpec.radius[1]
@@ -503,13 +520,26 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
     lo, hi = np.full(2, half + 0.05), np.asarray(area) - half - 0.05
     if (lo > hi).any():
         raise GroupnavError(f"a group of {group_size} does not fit in a {w} m x {h} m area")
-    for _ in range(n_groups):
-        for _attempt in range(2000):
+    grid = free = None  # once 2000 draws found no room: a 5 cm grid's points, drawn among while any is free
+    for k in range(n_groups):
+        for _attempt in range(0 if grid is not None else 2000):
             c = rng.uniform(lo, hi)
-            if all(np.linalg.norm(c - o) >= half + e for o, e in zip(centres, extents)):
+            if (np.linalg.norm(c - np.asarray(centres), axis=1) >= half + np.asarray(extents)).all():
                 break
         else:
-            raise GroupnavError(f"cannot place {n_groups} groups of {group_size} without overlap in {w} m x {h} m")
+            if grid is None:
+                axes = [np.arange(a, b + 1e-9, 0.05) for a, b in zip(lo, hi)]
+                grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+                d = np.linalg.norm(grid[:, None] - np.asarray(centres)[None], axis=-1)
+                free = (d >= half + np.asarray(extents)).all(axis=1)
+            if not free.any():
+                raise GroupnavError(
+                    f"cannot place {n_groups} groups of {group_size} without overlap in {w} m x {h} m: only {k} "
+                    f"fit, each kept {2 * half:.2f} m from the others (give fewer or smaller groups, or a larger "
+                    "area)")
+            c = grid[rng.choice(np.flatnonzero(free))]
+        if grid is not None:
+            free &= np.linalg.norm(grid - c, axis=1) >= 2 * half
         centres.append(c)
         extents.append(half)
         for _attempt in range(100):  # a heading with room to walk (at least 4 m, or a third of the area)
