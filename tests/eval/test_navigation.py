@@ -1,7 +1,10 @@
+import tracemalloc
+
 import numpy as np
 import pytest
 
-from groupnav.eval.navigation import EpisodeTrace, episode_metrics, hull_distance, mean_ci95, window_disturbance
+from groupnav.eval.navigation import (EpisodeTrace, episode_metrics, group_spaces, hull_distance, mean_ci95,
+                                      window_disturbance)
 
 
 def straight_robot(steps=101, speed=0.1):
@@ -100,3 +103,63 @@ def test_failure_and_aggregation():
     agg = mean_ci95([1.0, 2.0, 3.0, None])
     assert agg["mean"] == 2.0 and agg["n"] == 3
     assert agg["ci95"][0] == pytest.approx(2 - 4.302653 * 1 / np.sqrt(3), rel=1e-5)
+
+
+def _respawning_group_trace(copies: int, steps_each: int, size: int = 3, seed: int = 0) -> EpisodeTrace:
+    """One group of ``size`` walking back and forth across the robot's path, respawned
+    ``copies`` times (each copy new pedestrians, present for ``steps_each`` steps, the next
+    copy appearing while the last one is still there), plus one person walking alone."""
+    rng = np.random.default_rng(seed)
+    steps = copies * steps_each + steps_each
+    n = copies * size + 1
+    ped = np.full((steps, n, 2), np.nan)
+    t = np.arange(steps_each)
+    for c in range(copies):
+        start = c * steps_each + rng.integers(0, steps_each // 2)  # overlaps the next copy's presence
+        centre = np.stack([10 + 0.05 * (t - steps_each / 2) * (-1) ** c, 5 + 0.2 * np.sin(t / 7)], axis=1)
+        offsets = rng.normal(0.0, 0.6, (size, 2))
+        span = slice(start, min(start + steps_each + steps_each // 3, steps))
+        length = span.stop - span.start
+        ped[span, c * size:(c + 1) * size] = centre[np.minimum(np.arange(length), steps_each - 1), None] + offsets
+    ped[:, -1] = [3.0, 1.0]
+    robot = np.stack([np.linspace(0, 20, steps), 5 + np.sin(np.arange(steps) / 11.0)], axis=1)
+    group = np.concatenate([np.full(copies * size, 4), [-1]])
+    return EpisodeTrace(dt=0.1, robot_xy=robot, robot_radius=0.3, goal=np.array([20.0, 5.0]), ped_xy=ped,
+                        ped_radius=rng.uniform(0.25, 0.3, n), ped_group=group)
+
+
+def _inside_of_all_members(trace: EpisodeTrace) -> np.ndarray:
+    """The definition over every member ever seen, absent ones in the place of the first
+    present one (memory steps × C(members, 3)): the reference for small cases."""
+    members = np.flatnonzero(trace.ped_group >= 0)
+    xy = trace.ped_xy[:, members]
+    present = np.isfinite(xy).all(-1)
+    steps = present.sum(axis=1) >= 2
+    first = np.argmax(present, axis=1)
+    filled = np.where(present[..., None], xy, xy[np.arange(len(xy)), first][:, None, :])
+    inside = np.zeros(len(xy), bool)
+    inside[steps] = hull_distance(trace.robot_xy[steps], filled[steps]) <= trace.ped_radius[members].max()
+    return inside
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_group_space_of_present_members_equals_that_of_all_ever_seen(seed):
+    trace = _respawning_group_trace(copies=5, steps_each=40, seed=seed)
+    gids, inside = group_spaces(trace)
+    reference = _inside_of_all_members(trace)
+    assert gids.tolist() == [4] and 0 < reference.sum() < len(reference)  # the robot enters and leaves
+    np.testing.assert_array_equal(inside[:, 0], reference)
+
+
+def test_group_space_memory_grows_with_the_people_present_not_all_ever_seen():
+    """A 10-minute episode (6000 steps) with 100 copies of a group of 3: all members at once
+    would need 6000 × C(300, 3) triangles (about 10^11 bytes); present ones need less than twice
+    the trace itself (measured: 1.3 times)."""
+    trace = _respawning_group_trace(copies=100, steps_each=60, seed=1)
+    assert trace.ped_xy.shape == (6060, 301, 2)
+    tracemalloc.start()
+    _, inside = group_spaces(trace)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 2 * trace.ped_xy.nbytes  # the trace: 29 MB; measured peak 37 MB
+    assert 0 < inside.sum() < len(inside)

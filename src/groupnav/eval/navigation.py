@@ -103,23 +103,40 @@ def hull_distance(point: np.ndarray, members: np.ndarray) -> np.ndarray:
     return dist
 
 
+def _reduced_columns(present: np.ndarray) -> np.ndarray:
+    """For one presence pattern (m,) of a group's members: the present members and, of each
+    run of absent ones between them, the first. The absent stand in for the first present
+    member (``group_spaces``), so the slots of one run give the same pairs and triangles as
+    each other, or degenerate ones: dropping them leaves the hull distance bit for bit."""
+    absent_run_start = ~present & np.concatenate([[True], present[:-1]])
+    return np.flatnonzero(present | absent_run_start)
+
+
 def group_spaces(trace: EpisodeTrace) -> tuple[np.ndarray, np.ndarray]:
     """Group ids (G,) and whether the robot is inside each one's space (T, G): the convex
-    hull of the members present, at least two, inflated by their radius."""
+    hull of the members present, at least two, inflated by their radius.
+
+    A group's members include every respawned copy, most absent at any step; the hull is
+    taken per presence pattern over the present members only (and one stand-in per run of
+    absent ones, which keeps the arithmetic of the full set), so memory and time grow with
+    the people present, not with all ever seen."""
     gids = [g for g in np.unique(trace.ped_group[trace.ped_group >= 0]) if (trace.ped_group == g).sum() >= 2]
     inside = np.zeros((len(trace.robot_xy), len(gids)), bool)
     for col, gid in enumerate(gids):  # a handful of groups per episode
         members = np.flatnonzero(trace.ped_group == gid)
         xy = trace.ped_xy[:, members]
         present = np.isfinite(xy).all(-1)
-        steps = present.sum(axis=1) >= 2
-        if not steps.any():
+        steps = np.flatnonzero(present.sum(axis=1) >= 2)
+        if not len(steps):
             continue
-        # Absent members take the place of a present one: duplicates leave the hull unchanged.
-        first = np.argmax(present, axis=1)
-        filled = np.where(present[..., None], xy, xy[np.arange(len(xy)), first][:, None, :])
         inflate = float(trace.ped_radius[members].max())
-        inside[steps, col] = hull_distance(trace.robot_xy[steps], filled[steps]) <= inflate
+        patterns, which = np.unique(present[steps], axis=0, return_inverse=True)
+        for k, pattern in enumerate(patterns):  # presence changes only when someone arrives or leaves
+            at = steps[which.ravel() == k]
+            cols = _reduced_columns(pattern)
+            # Absent members take the place of the first present one: duplicates leave the hull unchanged.
+            sub = np.where(pattern[cols][None, :, None], xy[at][:, cols], xy[at, np.argmax(pattern)][:, None, :])
+            inside[at, col] = hull_distance(trace.robot_xy[at], sub) <= inflate
     return np.asarray(gids, int), inside
 
 
