@@ -113,6 +113,16 @@ def test_text_output_and_bad_input(tmp_path, capsys):
     junk.write_text("not a bag")
     code = main(["replay", str(junk), "--goal", "1", "1"])
     assert code == 2 and "not a readable ROS bag" in capsys.readouterr().err
+    junk.write_bytes(bytes(np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8)))  # random bytes
+    code = main(["replay", str(junk), "--goal", "1", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and f"{junk}: not a readable ROS bag: 'utf-8' codec" in err
+    folder = tmp_path / "ros2"
+    folder.mkdir()
+    (folder / "metadata.yaml").write_text("rosbag2_bagfile_information: [open\n  : : x\n")
+    code = main(["replay", str(folder), "--goal", "1", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "not a readable ROS bag: Could not load YAML" in err
 
 
 def test_map_file(tmp_path):

@@ -283,6 +283,16 @@ def test_parallel_backends_give_the_same_episodes():
     assert serial["metrics"] == threads["metrics"]
 
 
+def test_threaded_episodes_of_a_predictor_equal_serial_ones():
+    """Episodes on threads share the process's torch and BLAS thread counts, which the
+    predictor's fast paths read to pick their kernels: held at 1 for the sweep, the results
+    are those of a serial run bit for bit (they differed by about 1e-7 before)."""
+    scenario = replace(load_scenario("paper-6groups"), duration=3.0)
+    serial = run_experiment(scenario, "group-navigan", 2, progress=False)
+    threads = run_experiment(scenario, "group-navigan", 2, workers=2, backend="threading", progress=False)
+    assert serial["metrics"] == threads["metrics"]
+
+
 def test_unknown_or_missing_backend_is_a_clear_error():
     import importlib.util
 

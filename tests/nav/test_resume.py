@@ -65,6 +65,54 @@ def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert [r["seed"] for r in records(killed)] == list(range(episodes))
 
 
+def _descendants(pid: int) -> list[int]:
+    """The processes under ``pid`` (Linux /proc)."""
+    children = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rpartition(")")[2].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            children.append(int(stat.parent.name))
+    return children + [d for c in children for d in _descendants(c)]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process tree from /proc")
+def test_sigterm_stops_the_workers_and_keeps_the_records(tmp_path):
+    """SIGTERM to `nav run --workers 2` unwinds like Ctrl-C: exit 143, its joblib workers
+    gone, the episodes that ended are on disk for the rerun."""
+    scenario = _tiny(tmp_path)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    jsonl = tmp_path / "out" / "tiny_direct_episodes.jsonl"
+    proc = subprocess.Popen([sys.executable, "-m", "groupnav", "nav", "run", "--scenario", str(scenario), "--planner",
+                             "direct", "--episodes", "40", "--workers", "2", "--out", str(tmp_path / "out"), "--json"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if jsonl.is_file() and len(jsonl.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.02)
+    workers = _descendants(proc.pid)
+    assert proc.poll() is None and workers
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 143
+    assert "groupnav: terminated" in proc.stderr.read()
+    deadline = time.monotonic() + 15
+    while any(map(_alive, workers)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(map(_alive, workers))
+    assert len(jsonl.read_text().splitlines()) >= 2
+
+
 def test_resume_skips_seeds_on_disk_and_drops_a_cut_line(tmp_path, monkeypatch, capsys):
     import groupnav.nav.experiments as experiments
 

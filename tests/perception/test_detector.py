@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from sklearn.cluster import DBSCAN
 
-from groupnav.perception.detector import DetectorConfig, cluster, detect, foreground_points
+from groupnav.perception.detector import DetectorConfig, cluster, detect, foreground_points, scan_fault
 from groupnav.perception.types import PriorMap, Scan
 from groupnav.sim.lidar import Lidar, LidarConfig
 
@@ -116,3 +116,36 @@ def test_map_grid_lookup_agrees_with_exact_distance():
     d = m.distance(pts)
     near = m.near(pts, 0.2)
     assert np.all(near[d < 0.19]) and not np.any(near[d > 0.21])  # exact up to half a 2 cm cell
+
+
+def _faulty(kind: str) -> Scan:
+    """A scan of one person in view, broken in one way."""
+    good = _scan([[6.0, 4.0]])
+    angles, ranges, pose = good.angles, good.ranges, good.pose
+    if kind == "no beams":
+        angles, ranges = angles[:0], ranges[:0]
+    elif kind == "one beam":
+        angles, ranges = angles[:1], ranges[:1]
+    elif kind == "increment 0":
+        angles = np.full_like(angles, angles[0])
+    elif kind == "increment nan":
+        angles = angles[0] + np.nan * np.arange(len(angles))
+    elif kind == "nan pose":
+        pose = np.array([np.nan, 4.0, 0.3])
+    elif kind == "ranges mismatch":
+        ranges = ranges[:-5]
+    return Scan(0.0, angles, ranges, pose, 30.0)
+
+
+@pytest.mark.parametrize("kind, fault", [
+    ("no beams", "0 beam(s)"), ("one beam", "1 beam(s)"), ("increment 0", "angle_increment 0 or NaN"),
+    ("increment nan", "angle_increment 0 or NaN"), ("nan pose", "pose [nan, 4.0, 0.3] is not finite"),
+    ("ranges mismatch", "ranges for"),
+])
+def test_an_unusable_scan_gives_no_detections_and_says_why(kind, fault):
+    scan = _faulty(kind)
+    assert fault in scan_fault(scan)
+    assert detect(scan, PriorMap(BOX)) == []
+    assert foreground_points(scan, PriorMap(BOX), DetectorConfig()).shape == (0, 2)
+    good = _scan([[6.0, 4.0]])  # and a good scan after it is seen again
+    assert scan_fault(good) == "" and len(detect(good, PriorMap(BOX))) == 1

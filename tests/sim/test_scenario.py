@@ -144,6 +144,14 @@ def test_unreachable_goal_warns(tmp_path):
     assert any("robot cannot reach its goal" in m for m in messages)
 
 
+def test_a_boxed_in_robot_among_no_walkers_is_warned(tmp_path):
+    box = "".join(f"[[walls]]\nstart = {a}\nend = {b}\n" for a, b in [
+        ([0.5, 2.0], [2.0, 2.0]), ([2.0, 2.0], [2.0, 4.0]), ([2.0, 4.0], [0.5, 4.0]), ([0.5, 4.0], [0.5, 2.0])])
+    text = MINIMAL[: MINIMAL.index("[[groups]]")] + box
+    with pytest.warns(ScenarioWarning, match="the robot cannot reach its goal"):
+        assert len(place(load_scenario(_write(tmp_path, text))).positions) == 0
+
+
 def test_python_api_parse():
     import tomllib
 

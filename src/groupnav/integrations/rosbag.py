@@ -222,8 +222,8 @@ def replay_bag(bag: str | Path, scan_topic: str, odom_topic: str, goal: np.ndarr
             odom = _odometry(reader, _connections(reader, odom_topic, ODOMETRY, "--odom-topic", bag))
             stats.odometry = len(odom)
             result = replay_scans(_scans(reader, scan_conns, odom, stats), prior_map, goal, predictor, split, seed)
-    except highlevel.AnyReaderError as exc:
-        raise GroupnavError(f"{bag}: not a readable ROS bag: {exc}") from None
+    except (highlevel.AnyReaderError, UnicodeDecodeError) as exc:  # random bytes fail to decode as the header
+        raise GroupnavError(f"{bag}: not a readable ROS bag: {' '.join(str(exc).split())}") from None
     result.summary = {"bag": str(bag), "format": stats.format, "scan_topic": scan_topic, "odom_topic": odom_topic,
                       "scans": stats.scans, "scans_without_pose": stats.scans_without_pose,
                       "odometry": stats.odometry, "predictor": predictor, "split": split, **result.summary}

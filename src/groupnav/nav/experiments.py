@@ -7,11 +7,15 @@ import hashlib
 import json
 import sys
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, fields, is_dataclass, replace
 from functools import cache
 from pathlib import Path
 
+import torch
 from joblib import Parallel, delayed, parallel_config
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from groupnav.atomic import append_line, safe_name, write_text
@@ -119,6 +123,26 @@ def fingerprint(scenario: Scenario, config: NavConfig) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+@contextmanager
+def _threads_held(backend: str) -> Iterator[None]:
+    """On the threading backend, torch and BLAS on one thread for the whole sweep. Their
+    thread counts are the process's: each episode sets torch's to 1 and the fast paths BLAS's
+    (``groupnav.threads``), and restore them when done, so an episode on another thread would
+    change them under a running one, whose fast paths then pick other kernels by them (numpy's
+    float32 exp for torch's): results differed from serial runs by about 1e-7. Held at 1,
+    every setting and restore is a no-op and each episode runs as it does alone."""
+    if backend != "threading":
+        yield
+        return
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with threadpool_limits(1, user_api="blas"):
+            yield
+    finally:
+        torch.set_num_threads(threads)
+
+
 def _done_records(path: Path, stamp: dict, seeds: list[int]) -> list[dict]:
     """The records of ``seeds`` that an earlier, interrupted run of the same configuration and
     code (``stamp``) left in ``path``; lines cut short or of another run are reported and
@@ -180,7 +204,7 @@ def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 
             keep(_episode(scenario, s, config))
     else:
         jobs = (delayed(_episode)(scenario, s, config) for s in todo)
-        with parallel_config(backend=_backend(backend), n_jobs=workers):
+        with parallel_config(backend=_backend(backend), n_jobs=workers), _threads_held(backend):
             for record in tqdm(Parallel(return_as="generator")(jobs), **bar):  # in seed order
                 keep(record)
     records.sort(key=lambda r: r["seed"])

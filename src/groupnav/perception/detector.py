@@ -88,13 +88,39 @@ def _beam_trig(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return hit[1], hit[2]
 
 
+_GOOD_ANGLES: dict[str, np.ndarray] = {}
+
+
+def scan_fault(scan: Scan) -> str:
+    """'' for a scan the detector can use, else what is wrong with it: fewer than two beams,
+    angles that are not finite or do not step one way (an ``angle_increment`` of 0 or NaN),
+    ranges that do not match the angles, or a pose that is not finite. ``detect`` returns no
+    detections for such a scan; the caller decides what a blind step means for the robot."""
+    angles, ranges, pose = scan.angles, scan.ranges, scan.pose
+    if len(angles) < 2:
+        return f"{len(angles)} beam(s): at least 2 are needed"
+    if np.shape(ranges) != np.shape(angles):
+        return f"{np.size(ranges)} ranges for {len(angles)} beam angles"
+    if not all(math.isfinite(v) for v in pose):
+        return f"pose {list(map(float, pose))} is not finite"
+    if _GOOD_ANGLES.get("last") is not angles:  # scans share their angle array: checked once
+        step = np.diff(angles)
+        if not np.isfinite(angles).all() or not ((step > 0).all() or (step < 0).all()):
+            return "beam angles that are not finite or do not step one way (angle_increment 0 or NaN?)"
+        _GOOD_ANGLES["last"] = angles
+    return ""
+
+
 def foreground_points(scan: Scan, prior_map: PriorMap, config: DetectorConfig) -> np.ndarray:
-    """Map-frame returns within ``max_range`` that the prior map does not explain ``(K, 2)``."""
+    """Map-frame returns within ``max_range`` that the prior map does not explain ``(K, 2)``
+    (none for a scan with a ``scan_fault``)."""
     return _foreground(scan, prior_map, config)[0]
 
 
 def _foreground(scan: Scan, prior_map: PriorMap, config: DetectorConfig) -> tuple[np.ndarray, np.ndarray]:
-    """``foreground_points`` and the beam index of each."""
+    """``foreground_points`` and the beam index of each; none of a scan with a ``scan_fault``."""
+    if scan_fault(scan):
+        return np.zeros((0, 2)), np.zeros(0, int)
     beams = np.flatnonzero(scan.ranges <= config.max_range)
     r = scan.ranges[beams]
     cos, sin = _beam_trig(scan.angles)
@@ -122,7 +148,7 @@ def cluster(points: np.ndarray, eps: float, closed: bool = True) -> np.ndarray:
 
 
 def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None) -> list[Detection]:
-    """Person detections in the map frame for one scan."""
+    """Person detections in the map frame for one scan; none for a scan with a ``scan_fault``."""
     config = config or DetectorConfig()
     pts, beams = _foreground(scan, prior_map, config)
     if len(pts) == 0:

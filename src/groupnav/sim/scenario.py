@@ -215,12 +215,13 @@ def place(scenario: Scenario, rng: np.random.Generator | None = None, max_tries:
         out_spec.append(np.full(spec.size, k))
     if not out_pos:
         z = np.zeros((0, 2))
-        return Placement(z, z, np.zeros(0), np.zeros(0), np.zeros(0, int), np.zeros(0, int))
-    placement = Placement(
-        np.concatenate(out_pos), np.concatenate(out_goal), np.concatenate(out_speed),
-        np.concatenate(out_r), np.concatenate(out_group), np.concatenate(out_spec),
-    )
-    _warn_unreachable(scenario, placement, segs)
+        placement = Placement(z, z, np.zeros(0), np.zeros(0), np.zeros(0, int), np.zeros(0, int))
+    else:
+        placement = Placement(
+            np.concatenate(out_pos), np.concatenate(out_goal), np.concatenate(out_speed),
+            np.concatenate(out_r), np.concatenate(out_group), np.concatenate(out_spec),
+        )
+    _warn_unreachable(scenario, placement, segs)  # the robot's goal too, among no walkers
     return placement
 
 
