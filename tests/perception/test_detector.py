@@ -132,14 +132,16 @@ def _faulty(kind: str) -> Scan:
         angles = angles[0] + np.nan * np.arange(len(angles))
     elif kind == "nan pose":
         pose = np.array([np.nan, 4.0, 0.3])
+    elif kind == "far pose":
+        pose = np.array([2.0, 1.8e17, 0.3])
     elif kind == "ranges mismatch":
         ranges = ranges[:-5]
     return Scan(0.0, angles, ranges, pose, 30.0)
 
 
 @pytest.mark.parametrize("kind, fault", [
-    ("no beams", "0 beam(s)"), ("one beam", "1 beam(s)"), ("increment 0", "angle_increment 0 or NaN"),
-    ("increment nan", "angle_increment 0 or NaN"), ("nan pose", "pose [nan, 4.0, 0.3] is not finite"),
+    ("no beams", "0 beam(s)"), ("one beam", "1 beam(s)"), ("increment 0", "angle_increment 0"),
+    ("increment nan", "angle_increment NaN"), ("nan pose", "pose [nan, 4.0, 0.3] is not finite"), ("far pose", "beyond 1e+06 m"),
     ("ranges mismatch", "ranges for"),
 ])
 def test_an_unusable_scan_gives_no_detections_and_says_why(kind, fault):

@@ -89,6 +89,7 @@ def _beam_trig(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 _GOOD_ANGLES: dict[str, np.ndarray] = {}
+MAX_POSE = 1e6  # m from the map's origin: beyond, a pose is a corrupt estimate (squares overflow)
 
 
 def scan_fault(scan: Scan) -> str:
@@ -101,12 +102,14 @@ def scan_fault(scan: Scan) -> str:
         return f"{len(angles)} beam(s): at least 2 are needed"
     if np.shape(ranges) != np.shape(angles):
         return f"{np.size(ranges)} ranges for {len(angles)} beam angles"
-    if not all(math.isfinite(v) for v in pose):
-        return f"pose {list(map(float, pose))} is not finite"
+    if not all(math.isfinite(v) for v in pose) or abs(pose[0]) > MAX_POSE or abs(pose[1]) > MAX_POSE:
+        return f"pose {list(map(float, pose))} is not finite or beyond {MAX_POSE:g} m"
     if _GOOD_ANGLES.get("last") is not angles:  # scans share their angle array: checked once
+        if not np.isfinite(angles).all():
+            return "beam angles that are not finite (angle_increment NaN?)"
         step = np.diff(angles)
-        if not np.isfinite(angles).all() or not ((step > 0).all() or (step < 0).all()):
-            return "beam angles that are not finite or do not step one way (angle_increment 0 or NaN?)"
+        if not ((step > 0).all() or (step < 0).all()):
+            return "beam angles that do not step one way (angle_increment 0?)"
         _GOOD_ANGLES["last"] = angles
     return ""
 
