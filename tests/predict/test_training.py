@@ -38,7 +38,9 @@ def test_resume_continues_exactly(tiny_root, tmp_path):
         torch.testing.assert_close(a[key], b[key])
 
 
-def test_nan_loss_stops_and_keeps_last_good(tmp_path, scene_rows):
+def test_nan_loss_stops_and_keeps_last_good(tmp_path, scene_rows, monkeypatch):
+    # the reader refuses coordinates beyond 1e6 m; the guard against a diverging loss is tested past it
+    monkeypatch.setattr("groupnav.data.trajectories.MAX_COORDINATE", float("inf"))
     rng = np.random.default_rng(0)
     root = tmp_path / "data"
     for folder, name, scale in (("all_data", "biwi_eth.txt", 1), ("train", "x_train.txt", 1e25), ("val", "x_val.txt", 1)):
