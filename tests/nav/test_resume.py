@@ -130,9 +130,11 @@ def test_resume_skips_seeds_on_disk_and_drops_a_cut_line(tmp_path, monkeypatch, 
     assert "tiny_direct_episodes.jsonl: 1 damaged line(s)" in capsys.readouterr().err
     assert [json.loads(line)["seed"] for line in jsonl.read_text().splitlines()] == [0, 1, 2, 3]
 
-    ran.clear()  # records of another configuration are not reused
+    ran.clear()  # a complete run of the same configuration and code is not run again
+    assert run_experiment(scenario, "direct", 4, out=tmp_path / "a", progress=False) == full and ran == []
     other = run_experiment(replace(scenario, duration=1.5), "direct", 4, out=tmp_path / "a", progress=False)
-    assert ran == [0, 1, 2, 3] and other["fingerprint"] != full["fingerprint"]
+    assert ran == [0, 1, 2, 3] and other["fingerprint"] != full["fingerprint"]  # another's records are not reused
+    assert "4 record(s) of another configuration, code or seed range replaced" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("damage", ["cut", "not-a-summary"])

@@ -144,25 +144,32 @@ def _threads_held(backend: str) -> Iterator[None]:
 
 
 def _done_records(path: Path, stamp: dict, seeds: list[int]) -> list[dict]:
-    """The records of ``seeds`` that an earlier, interrupted run of the same configuration and
-    code (``stamp``) left in ``path``; lines cut short or of another run are reported and
-    left to be run again."""
+    """The records of ``seeds`` that an earlier run of the same configuration and code
+    (``stamp``) left in ``path``, interrupted or not; lines cut short (an interrupted write)
+    and records of another run are said on stderr and left out, to be run again."""
     if not path.is_file():
         return []
-    wanted, done, damaged = set(seeds), {}, 0
+    wanted, done, damaged, other = set(seeds), {}, 0, 0
     for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        if not line.strip():
+            continue
         try:
             record = json.loads(line)
-            ok = (isinstance(record, dict) and record.get("run") == stamp and record.get("seed") in wanted
-                  and (record.get("status") == "failed" or record.get("status") == "ok"
-                       and isinstance(record.get("metrics"), dict) and set(SUMMARY_KEYS.values()) <= set(record["metrics"])))
         except json.JSONDecodeError:
-            damaged, ok = damaged + 1, False
-        if ok:
+            damaged += 1
+            continue
+        if (isinstance(record, dict) and record.get("run") == stamp and type(record.get("seed")) is int
+                and record["seed"] in wanted and (record.get("status") == "failed" or record.get("status") == "ok"
+                and isinstance(record.get("metrics"), dict) and set(SUMMARY_KEYS.values()) <= set(record["metrics"]))):
             done[record["seed"]] = record
+        else:
+            other += 1
     if damaged:
         print(f"groupnav: note: {path}: {damaged} damaged line(s) (an interrupted write); their episodes run "
               "again", file=sys.stderr)
+    if other:
+        print(f"groupnav: note: {path}: {other} record(s) of another configuration, code or seed range "
+              "replaced by this run's", file=sys.stderr)
     return [done[s] for s in seeds if s in done]
 
 
