@@ -521,7 +521,9 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
     lo, hi = np.full(2, half + 0.05), np.asarray(area) - half - 0.05
     if (lo > hi).any():
         raise GroupnavError(f"a group of {group_size} does not fit in a {w} m x {h} m area")
-    grid = free = None  # once 2000 draws found no room: a 5 cm grid's points, drawn among while any is free
+    # once 2000 draws found no room: the points of a grid (5 cm, coarser beyond 1e6 points), drawn
+    # among while any is free
+    grid = free = None
     for k in range(n_groups):
         for _attempt in range(0 if grid is not None else 2000):
             c = rng.uniform(lo, hi)
@@ -529,10 +531,12 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
                 break
         else:
             if grid is None:
-                axes = [np.arange(a, b + 1e-9, 0.05) for a, b in zip(lo, hi)]
+                step = max(0.05, math.sqrt(float(np.prod(hi - lo + 0.05)) / GRID_CELLS))
+                axes = [np.arange(a, b + 1e-9, step) for a, b in zip(lo, hi)]
                 grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
-                d = np.linalg.norm(grid[:, None] - np.asarray(centres)[None], axis=-1)
-                free = (d >= half + np.asarray(extents)).all(axis=1)
+                free = np.ones(len(grid), bool)
+                for o, e in zip(centres, extents):  # one centre at a time: memory stays that of the grid
+                    free &= np.linalg.norm(grid - o, axis=1) >= half + e
             if not free.any():
                 raise GroupnavError(
                     f"cannot place {n_groups} groups of {group_size} without overlap in {w} m x {h} m: only {k} "
