@@ -49,3 +49,48 @@ def test_random_is_not_offered_where_it_is_refused(capsys):
     assert _exit(["nav", "run", "--scenario", "random", "--planner", "direct"]) == 2
     offered = capsys.readouterr().err.rpartition("one of ")[2]
     assert "paper-2groups" in offered and "random" not in offered
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([*TRACK, "--set", "log_len=1000000000"], "tracker.log_len must be <= 10000, got 1000000000"),
+    ([*TRACK, "--set", "history_len=100000"], "tracker.history_len must be <= 1000, got 100000"),
+])
+def test_sizes_that_would_exhaust_memory_are_refused(argv, message, capsys):
+    assert _exit(argv) == 2 and message in capsys.readouterr().err
+
+
+def test_a_lidar_of_too_many_beams_is_refused():
+    from groupnav.errors import GroupnavError
+    from groupnav.sim.lidar import LidarConfig
+
+    with pytest.raises(GroupnavError, match="makes more than 100000 beams"):
+        LidarConfig(resolution_deg=1e-9)
+
+
+def test_check_ranges_refuses_nan_and_infinities_in_every_field_it_names():
+    from dataclasses import dataclass
+
+    from groupnav.errors import GroupnavError, check_ranges
+
+    @dataclass
+    class Config:
+        rate: float = 1.0
+        gap: float = 0.0
+        offset: float = -2.0
+        off: float | None = None
+
+    def check(**values):
+        check_ranges(Config(**values), "cfg", positive=("rate", "off"), non_negative=("gap",), finite=("offset",),
+                     at_most={"rate": 10.0, "offset": 5.0})
+
+    check()
+    check(off=3.0, offset=-1e300)
+    for values, message in [({"rate": float("inf")}, "cfg.rate must be <= 10, got inf"),
+                            ({"rate": float("nan")}, "cfg.rate must be > 0, got nan"),
+                            ({"gap": float("inf")}, "cfg.gap must be finite, got inf"),
+                            ({"offset": float("-inf")}, "cfg.offset must be finite, got -inf"),
+                            ({"offset": float("nan")}, "cfg.offset must be <= 5, got nan"),
+                            ({"offset": 6.0}, "cfg.offset must be <= 5, got 6.0"),
+                            ({"off": float("inf")}, "cfg.off must be finite, got inf")]:
+        with pytest.raises(GroupnavError, match=message.replace(".", r"\.")):
+            check(**values)

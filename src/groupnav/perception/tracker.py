@@ -74,7 +74,8 @@ class TrackerConfig:
                                                 "birth_hits", "death_misses", "occlusion_radius", "companion_radius",
                                                 "history_len", "history_step", "log_len"),
                      non_negative=("gate_growth", "max_occluded", "report_coast", "occlusion_margin",
-                                   "companion_window", "companion_drift", "merge_distance"))
+                                   "companion_window", "companion_drift", "merge_distance"),
+                     at_most={"history_len": 1000, "log_len": 10_000})  # each track keeps log_len positions
 
 
 class Tracker:

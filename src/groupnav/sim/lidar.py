@@ -17,6 +17,9 @@ import numpy as np
 from groupnav.errors import GroupnavError, check_ranges
 
 
+MAX_BEAMS = 100_000
+
+
 @dataclass(frozen=True)
 class LidarConfig:
     """Sensor model; defaults: 360°, 0.25° (1440 beams), 30 m, 2 cm Gaussian range noise."""
@@ -37,6 +40,9 @@ class LidarConfig:
         check_ranges(self, "lidar", positive=("fov_deg", "resolution_deg", "range_max", "body_scale", "leg_radius",
                                               "step_length"),
                      non_negative=("range_min", "noise_std", "leg_offset", "stride"))
+        if self.fov_deg / self.resolution_deg > MAX_BEAMS:  # each scan's arrays are one entry per beam
+            raise GroupnavError(f"lidar: fov_deg / resolution_deg ({self.fov_deg} / {self.resolution_deg}) makes more "
+                                f"than {MAX_BEAMS} beams")
         if self.range_min >= self.range_max or self.fov_deg > 360:
             raise GroupnavError(f"lidar: range_min ({self.range_min}) must be below range_max ({self.range_max}) and "
                                 f"fov_deg ({self.fov_deg}) at most 360")
