@@ -28,33 +28,48 @@ def _tiny(tmp_path: Path) -> Path:
     return path
 
 
-def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path):
+def _start(argv: list[str]) -> subprocess.Popen:
+    """``groupnav ARGV`` in a subprocess, of this tree's sources."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    return subprocess.Popen([sys.executable, "-m", "groupnav", *argv], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _when_lines(proc: subprocess.Popen, path: Path, lines: int) -> None:
+    """Back once ``path`` holds ``lines`` lines, the process still running."""
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if path.is_file() and len(path.read_text().splitlines()) >= lines:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be stopped: make it longer"
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    proc.stderr.close()
+
+
+def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path, capsys):
     """`nav run --out` killed (SIGKILL) after some episodes, rerun: the same summary and
     records as one uninterrupted run; the episodes already on disk are not run again."""
     scenario = _tiny(tmp_path)
     episodes = 12
-    cmd = [sys.executable, "-m", "groupnav", "nav", "run", "--scenario", str(scenario), "--planner", "direct",
-           "--episodes", str(episodes), "--json"]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
-                                                        os.environ.get("PYTHONPATH", "")])}
+    argv = ["nav", "run", "--scenario", str(scenario), "--planner", "direct", "--episodes", str(episodes), "--json"]
     killed, whole = tmp_path / "killed", tmp_path / "whole"
     jsonl = killed / "tiny_direct_episodes.jsonl"
-    proc = subprocess.Popen([*cmd, "--out", str(killed)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if jsonl.is_file() and len(jsonl.read_text().splitlines()) >= 3:
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, "the run ended before it could be killed: make it longer"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    proc = _start([*argv, "--out", str(killed)])
+    _when_lines(proc, jsonl, 3)
+    _kill(proc)
     assert not (killed / "tiny_direct_summary.json").exists()
     survived = [json.loads(line)["seed"] for line in jsonl.read_text().splitlines() if line.strip()]
     assert 3 <= len(survived) < episodes
 
-    resumed = subprocess.run([*cmd, "--out", str(killed)], env=env, capture_output=True, text=True, check=True)
+    assert main([*argv, "--out", str(killed)]) == 0
     uninterrupted = run_experiment(load_scenario(scenario), "direct", episodes, out=whole, progress=False)
-    assert json.loads(resumed.stdout) == uninterrupted
+    assert json.loads(capsys.readouterr().out) == uninterrupted
     assert (killed / "tiny_direct_summary.json").read_text() == (whole / "tiny_direct_summary.json").read_text()
 
     def records(folder):  # the timings differ between runs, the rest does not
@@ -63,6 +78,25 @@ def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path):
 
     assert records(killed) == records(whole)
     assert [r["seed"] for r in records(killed)] == list(range(episodes))
+
+
+def test_sigkilled_table_resumes_to_the_uninterrupted_report(tmp_path, capsys):
+    """`nav table` killed within its second cell, rerun: the same summaries as a sweep never
+    interrupted, the first cell reused and the second resumed from its episodes."""
+    scenario = _tiny(tmp_path)
+    argv = ["nav", "table", "--episodes", "8", "--planners", "direct,cv", "--scenarios", str(scenario), "--doc", "",
+            "--json"]
+    killed = tmp_path / "killed"
+    proc = _start([*argv, "--out", str(killed)])
+    _when_lines(proc, killed / "tiny_cv_episodes.jsonl", 2)
+    _kill(proc)
+    first = (killed / "tiny_direct_summary.json").read_text()
+    assert not (killed / "tiny_cv_summary.json").exists()
+    assert main([*argv, "--out", str(killed)]) == 0
+    resumed = json.loads(capsys.readouterr().out)["results"]
+    assert (killed / "tiny_direct_summary.json").read_text() == first  # reused, not rewritten
+    assert main([*argv, "--out", str(tmp_path / "whole")]) == 0
+    assert resumed == json.loads(capsys.readouterr().out)["results"]
 
 
 def _descendants(pid: int) -> list[int]:
@@ -89,23 +123,16 @@ def _alive(pid: int) -> bool:
 def test_sigterm_stops_the_workers_and_keeps_the_records(tmp_path):
     """SIGTERM to `nav run --workers 2` unwinds like Ctrl-C: exit 143, its joblib workers
     gone, the episodes that ended are on disk for the rerun."""
-    scenario = _tiny(tmp_path)
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
-                                                        os.environ.get("PYTHONPATH", "")])}
     jsonl = tmp_path / "out" / "tiny_direct_episodes.jsonl"
-    proc = subprocess.Popen([sys.executable, "-m", "groupnav", "nav", "run", "--scenario", str(scenario), "--planner",
-                             "direct", "--episodes", "40", "--workers", "2", "--out", str(tmp_path / "out"), "--json"],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if jsonl.is_file() and len(jsonl.read_text().splitlines()) >= 2:
-            break
-        time.sleep(0.02)
+    proc = _start(["nav", "run", "--scenario", str(_tiny(tmp_path)), "--planner", "direct", "--episodes", "40",
+                   "--workers", "2", "--out", str(tmp_path / "out"), "--json"])
+    _when_lines(proc, jsonl, 2)
     workers = _descendants(proc.pid)
-    assert proc.poll() is None and workers
+    assert workers
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=30) == 143
     assert "groupnav: terminated" in proc.stderr.read()
+    proc.stderr.close()
     deadline = time.monotonic() + 15
     while any(map(_alive, workers)) and time.monotonic() < deadline:
         time.sleep(0.1)
