@@ -37,6 +37,9 @@ NAV = ["nav", "run", *SIM, "--planner", "direct", "--episodes", "1"]
     ([*NAV, "--set", "local.max_speed=nan"], "--set local.max_speed=nan: expected a float (not nan or inf)"),
     (["nav", "run", "--scenario", "random", "--planner", "direct"], "scenario 'random' is drawn only by `groupnav sim`"),
     (["replay", "x.bag", "--goal", "nan", "1"], "--goal: expected a finite number, got 'nan'"),
+    ([*NAV[:-1], "1000000000"], "--episodes must be in 1 … 1000000 and --workers in 1 … 1024"),
+    ([*NAV, "--workers", "100000"], "got 1 and 100000"),
+    (["nav", "table", "--episodes", "0"], "--episodes must be in 1 … 1000000"),
 ])
 def test_refused_by_name_with_exit_2(argv, message, capsys):
     assert _exit(argv) == 2

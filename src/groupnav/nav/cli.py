@@ -50,9 +50,14 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
                      local=local, detector=DetectorConfig(**values["detector"]))
 
 
+MAX_EPISODES = 1_000_000  # per run: their seeds and records are held in memory
+MAX_WORKERS = 1024  # processes or threads started at once
+
+
 def _check_counts(args: argparse.Namespace) -> None:
-    if args.episodes < 1 or not (args.workers >= 1 or args.workers == -1):
-        raise GroupnavError("--episodes must be >= 1 and --workers >= 1 (or -1: all)")
+    if not 1 <= args.episodes <= MAX_EPISODES or not (1 <= args.workers <= MAX_WORKERS or args.workers == -1):
+        raise GroupnavError(f"--episodes must be in 1 … {MAX_EPISODES} and --workers in 1 … {MAX_WORKERS} (or -1: all), "
+                            f"got {args.episodes} and {args.workers}")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
