@@ -97,6 +97,7 @@ def test_load_by_path_and_heading_goal(tmp_path):
         (('name = "mini"', 'name = "mini"\nrespawn_clearance = -1'), "'respawn_clearance' must be a number >= 0"),
         (('name = "mini"', 'name = "mini"\nduration = 1e308'), "'duration' must be a number > 0 and <= 3600.0"),
         (('name = "mini"', 'name = "mini"\nduration = nan'), "'duration' must be a number > 0 and <= 3600.0"),
+        (('name = "mini"', 'name = "mini"\nduration = 3600\ndt = 0.05'), "(3600 s / 0.05 s) makes 72000 steps; at most 36000"),
         (("width = 10.0", "width = 1e308"), "'area.width' must be a number > 0.5 and <= 1000.0"),
         (("height = 6.0", "height = 3000.0"), "'area.height' must be a number > 0.5 and <= 1000.0"),
         (("size = 3", "size = 1000000"), "'groups[0].size' must be an integer >= 2 and <= 1000"),

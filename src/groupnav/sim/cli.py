@@ -21,8 +21,8 @@ from groupnav.perception.tracker import TrackerConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.lidar import LidarConfig
 from groupnav.sim.robot import drive_to_goal
-from groupnav.sim.scenario import (MAX_DURATION, MAX_SIDE, Scenario, builtin_names, load_scenario, place,
-                                   random_scenario)
+from groupnav.sim.scenario import (MAX_DURATION, MAX_SIDE, Scenario, builtin_names, check_steps, load_scenario,
+                                   place, random_scenario)
 from groupnav.sim.track_eval import run_tracking_episode
 from groupnav.sim.world import PoseNoise, World
 
@@ -42,6 +42,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             raise GroupnavError("--groups/--group-size/--area only apply to --scenario random")
         scenario = load_scenario(args.scenario, seed=args.seed)
     if getattr(args, "duration", None) is not None:
+        check_steps(args.duration, scenario.dt, "--duration over the scenario's dt")
         scenario = replace(scenario, duration=args.duration)
     return scenario
 

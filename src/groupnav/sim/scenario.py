@@ -29,6 +29,7 @@ ON_GOAL = ("respawn", "leave")
 # is 36,000 steps, a 1 km side a reachability grid of at most GRID_CELLS cells, and the
 # crowd's pairwise forces grow with the square of its people.
 MAX_DURATION = 3600.0  # s
+MAX_STEPS = 36_000  # duration / dt: an hour at 10 Hz (an episode's trace holds every step)
 MAX_SIDE = 1000.0  # m, the area's width and height
 MAX_PEOPLE = 1000
 GRID_CELLS = 1_000_000  # the reachability check's grid; coarser than 0.1 m only above 100 m x 100 m
@@ -455,10 +456,18 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         description=t.string("description", ""),
     )
     t.finish()
+    check_steps(scenario.duration, scenario.dt, f"{source}: 'duration' / 'dt'")
     people = sum(g.size for g in scenario.groups) + len(scenario.individuals)
     if people > MAX_PEOPLE:
         raise GroupnavError(f"{source}: {people} people in the groups and individuals; at most {MAX_PEOPLE}")
     return scenario
+
+
+def check_steps(duration: float, dt: float, what: str) -> None:
+    """Refuse an episode of more than MAX_STEPS steps, naming ``what`` set it."""
+    if duration / dt > MAX_STEPS:
+        raise GroupnavError(f"{what} ({duration:g} s / {dt:g} s) makes {math.ceil(duration / dt)} steps; at most "
+                            f"{MAX_STEPS}")
 
 
 def _builtin_dir():
