@@ -77,8 +77,11 @@ def test_cli_json_summary(tmp_path, capsys, monkeypatch):
     base = ["nav", "run", "--scenario", str(scenario), "--planner", "direct", "--episodes", "1", "--json"]
     assert main([*base, "--disturbance-window", "0"]) == 0
     assert json.loads(capsys.readouterr().out)["metrics"]["disturbance_window"]["mean"] is None
-    assert main([*base, "--disturbance-window", "-1"]) == 2
-    assert "--disturbance-window: expected seconds >= 0" in capsys.readouterr().err
+    for bad in ("-1", "nan", "inf"):
+        with pytest.raises(SystemExit) as exit_:
+            main([*base, "--disturbance-window", bad])
+        assert exit_.value.code == 2
+        assert f"--disturbance-window: expected a finite number >= 0, got '{bad}'" in capsys.readouterr().err
 
 
 def test_oracle_tracks_are_the_true_histories():
@@ -281,6 +284,16 @@ def test_parallel_backends_give_the_same_episodes():
     scenario = short(seconds=1.0)
     serial = run_experiment(scenario, "direct", 2, progress=False)
     threads = run_experiment(scenario, "direct", 2, workers=2, backend="threading", progress=False)
+    assert serial["metrics"] == threads["metrics"]
+
+
+def test_threaded_episodes_of_a_predictor_equal_serial_ones():
+    """Episodes on threads share the process's torch and BLAS thread counts, which the
+    predictor's fast paths read to pick their kernels: held at 1 for the sweep, the results
+    are those of a serial run bit for bit (they differed by about 1e-7 before)."""
+    scenario = replace(load_scenario("paper-6groups"), duration=3.0)
+    serial = run_experiment(scenario, "group-navigan", 2, progress=False)
+    threads = run_experiment(scenario, "group-navigan", 2, workers=2, backend="threading", progress=False)
     assert serial["metrics"] == threads["metrics"]
 
 

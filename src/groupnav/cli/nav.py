@@ -7,7 +7,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from groupnav.cli.args import seed_arg
+from groupnav.atomic import write_text
+from groupnav.cli.args import number_arg, seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.integrations.foxglove import McapRecorder
 from groupnav.nav.experiments import BACKENDS, run_experiment
@@ -49,17 +50,20 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
     return with_overrides(NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint), values)
 
 
+MAX_EPISODES = 1_000_000  # per run: their seeds and records are held in memory
+MAX_WORKERS = 1024  # processes or threads started at once
+
+
 def _check_counts(args: argparse.Namespace) -> None:
-    if args.episodes < 1 or not (args.workers >= 1 or args.workers == -1):
-        raise GroupnavError("--episodes must be >= 1 and --workers >= 1 (or -1: all)")
+    if not 1 <= args.episodes <= MAX_EPISODES or not (1 <= args.workers <= MAX_WORKERS or args.workers == -1):
+        raise GroupnavError(f"--episodes must be in 1 … {MAX_EPISODES} and --workers in 1 … {MAX_WORKERS} (or -1: all), "
+                            f"got {args.episodes} and {args.workers}")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     parse_planners(args.planner)
     _check_counts(args)
     scenario = load_scenario(args.scenario)
-    if args.disturbance_window < 0:
-        raise GroupnavError(f"--disturbance-window: expected seconds >= 0, got {args.disturbance_window}")
     config = replace(_nav_config(args), disturbance_window=args.disturbance_window)
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
         with McapRecorder(args.mcap, scenario.segments()) as recorder:
@@ -120,7 +124,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
     text = render(results, command.strip())
     if args.doc:
         Path(args.doc).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.doc).write_text(text + "\n")
+        write_text(args.doc, text + "\n")
     if args.json:
         print_json({"results": results, "doc": args.doc})
     else:
@@ -151,7 +155,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig), "
                      "local planner (LocalPlannerConfig), its time-aware part (TimeAwareConfig) or person detector "
                      "(DetectorConfig) setting, repeatable")
-    run.add_argument("--disturbance-window", type=float, default=NavConfig.disturbance_window, metavar="S",
+    run.add_argument("--disturbance-window", type=number_arg(0), default=NavConfig.disturbance_window, metavar="S",
                      help="seconds between the robot-free branches of the disturbance_window metric (0: none)")
     run.set_defaults(func=_cmd_run)
 

@@ -22,6 +22,7 @@ from typing import Iterable, Iterator
 import numpy as np
 import torch
 
+from groupnav.atomic import atomic_open, write_text
 from groupnav.errors import DataFormatError, GroupnavError
 from groupnav.core.motion import RobotLimits
 from groupnav.integrations import require
@@ -221,8 +222,8 @@ def replay_bag(bag: str | Path, scan_topic: str, odom_topic: str, goal: np.ndarr
             odom = _odometry(reader, _connections(reader, odom_topic, ODOMETRY, "--odom-topic", bag))
             stats.odometry = len(odom)
             result = replay_scans(_scans(reader, scan_conns, odom, stats), prior_map, goal, predictor, split, seed)
-    except highlevel.AnyReaderError as exc:
-        raise GroupnavError(f"{bag}: not a readable ROS bag: {exc}") from None
+    except (highlevel.AnyReaderError, UnicodeDecodeError) as exc:  # random bytes fail to decode as the header
+        raise GroupnavError(f"{bag}: not a readable ROS bag: {' '.join(str(exc).split())}") from None
     result.summary = {"bag": str(bag), "format": stats.format, "scan_topic": scan_topic, "odom_topic": odom_topic,
                       "scans": stats.scans, "scans_without_pose": stats.scans_without_pose,
                       "odometry": stats.odometry, "predictor": predictor, "split": split, **result.summary}
@@ -234,11 +235,11 @@ def write_outputs(result: ReplayResult, out_dir: str | Path) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tracks, plans, summary = out / "tracks.csv", out / "plans.jsonl", out / "summary.json"
-    with tracks.open("w", newline="") as f:
+    with atomic_open(tracks, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["stamp", "track_id", "x", "y", "vx", "vy", "group"])
         writer.writerows(result.tracks)
-    with plans.open("w") as f:
+    with atomic_open(plans, "w") as f:
         f.writelines(json.dumps(p) + "\n" for p in result.plans)
-    summary.write_text(json.dumps(result.summary, indent=2))
+    write_text(summary, json.dumps(result.summary, indent=2))
     return [tracks, plans, summary]
