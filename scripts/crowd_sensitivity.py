@@ -38,7 +38,7 @@ from groupnav.cli.args import seed_arg
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, disturbance, mean_ci95, window_disturbance
 from groupnav.overrides import parse_overrides, settable_fields
-from groupnav.sim.crowd import SocialForceParams
+from groupnav.core.forces import SocialForceParams
 from groupnav.core.motion import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World

@@ -39,7 +39,7 @@ from tqdm import tqdm
 from groupnav.cli.args import seed_arg
 from groupnav.nav.loop import score_records
 from groupnav.planning.spacetime import robot_force
-from groupnav.sim.crowd import SocialForceParams
+from groupnav.core.forces import SocialForceParams
 from groupnav.core.motion import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World

@@ -6,7 +6,7 @@ import pytest
 from groupnav.errors import GroupnavError
 from groupnav.perception.types import PriorMap, Track
 from groupnav.planning.spacetime import SpaceTimeConfig, SpaceTimePlanner, robot_force
-from groupnav.sim.crowd import SocialForceParams
+from groupnav.core.forces import SocialForceParams
 
 OPEN = PriorMap(np.zeros((0, 2, 2)))
 

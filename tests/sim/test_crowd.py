@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from groupnav.perception.types import point_segment_distance
-from groupnav.sim.crowd import SocialForceParams, interaction_terms
+from groupnav.core.forces import SocialForceParams, interaction_terms
 from groupnav.core.motion import Command
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, SpeedDist
 from groupnav.sim.world import World

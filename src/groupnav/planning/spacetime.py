@@ -31,7 +31,7 @@ from groupnav.planning import kernels
 from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import PriorMap, Track
 from groupnav.planning.social import STEP, Waypoint
-from groupnav.sim.crowd import SocialForceParams, interaction_terms
+from groupnav.core.forces import SocialForceParams, interaction_terms
 
 CROWDING = 1e3  # m/s², far above any force the robot can exert from outside the margin
 

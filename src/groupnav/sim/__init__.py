@@ -4,7 +4,8 @@ The navigation loop uses :class:`World` (``step(Command)``, ``scan()``,
 ``prior_map()``); ground truth (``World.ground_truth()``) is for metrics only.
 """
 
-from groupnav.sim.crowd import Crowd, SocialForceParams
+from groupnav.core.forces import SocialForceParams
+from groupnav.sim.crowd import Crowd
 from groupnav.sim.lidar import Lidar, LidarConfig
 from groupnav.core.motion import Command, RobotLimits
 from groupnav.sim.robot import Robot, drive_to_goal

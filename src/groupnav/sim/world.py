@@ -14,7 +14,8 @@ import numpy as np
 
 from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan
-from groupnav.sim.crowd import Agents, Crowd, SocialForceParams
+from groupnav.core.forces import SocialForceParams
+from groupnav.sim.crowd import Agents, Crowd
 from groupnav.sim.lidar import Lidar, LidarConfig, add_noise, body_circles
 from groupnav.core.motion import Command, RobotLimits
 from groupnav.sim.robot import Robot
