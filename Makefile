@@ -28,7 +28,13 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/groupnav demo
 
+# The layers and their one-way imports (import-linter), lint and format (ruff), types (mypy),
+# then the tests.
 test: $(STAMP)
+	$(VENV)/bin/lint-imports --no-cache
+	$(VENV)/bin/ruff check src tests scripts examples benchmarks
+	$(VENV)/bin/ruff format --check src tests scripts examples benchmarks
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
 clean:

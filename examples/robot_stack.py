@@ -38,6 +38,8 @@ for _ in range(args.scans):
 x, y = world.robot.position
 left = float(np.linalg.norm(world.robot.position - goal))
 print(f"goal {start:.2f} m away at the start, {left:.2f} m after {args.scans / 10:.1f} s")
-print(f"robot at ({x:.2f}, {y:.2f}), {len(out.tracks)} people tracked, "
-      f"{len(set(out.groups.values()))} groups, heading for waypoint {np.round(out.waypoint, 2).tolist()}, "
-      f"command v = {out.command.v:.2f} m/s, omega = {out.command.omega:.2f} rad/s")
+print(
+    f"robot at ({x:.2f}, {y:.2f}), {len(out.tracks)} people tracked, "
+    f"{len(set(out.groups.values()))} groups, heading for waypoint {np.round(out.waypoint, 2).tolist()}, "
+    f"command v = {out.command.v:.2f} m/s, omega = {out.command.omega:.2f} rad/s"
+)

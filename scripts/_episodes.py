@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import replace
-from typing import Callable, Iterator
 
 from groupnav.cli.args import seed_arg
 from groupnav.cli.nav import _nav_config
@@ -39,18 +39,27 @@ def check_window(parser: argparse.ArgumentParser, args: argparse.Namespace, one_
     """Exit 2 unless ``add_window``'s options trace a non-empty window of one episode (of at
     least one with ``one_episode`` False)."""
     if args.episodes != 1 if one_episode else args.episodes < 1:
-        parser.error(f"--episodes: this script traces {'one episode (--seed)' if one_episode else 'at least one'}, "
-                     f"got {args.episodes}")
+        parser.error(
+            f"--episodes: this script traces {'one episode (--seed)' if one_episode else 'at least one'}, "
+            f"got {args.episodes}"
+        )
     if not args.start < args.end:
         parser.error(f"--start must be before --end, got {args.start} and {args.end}")
 
 
-def episodes(scenario: Scenario, planner: str, seed: int, count: int, overrides: list[str] = (),
-             on_step: Callable[[StepRecord], None] | None = None) -> Iterator[tuple[int, EpisodeResult]]:
+def episodes(
+    scenario: Scenario,
+    planner: str,
+    seed: int,
+    count: int,
+    overrides: list[str] = (),
+    on_step: Callable[[StepRecord], None] | None = None,
+) -> Iterator[tuple[int, EpisodeResult]]:
     """(seed, result) of seeds seed … seed + count − 1, without the counterfactual run;
     ``overrides`` as ``nav run --set``; ``on_step`` as ``run_episode``'s."""
-    config = replace(_nav_config(argparse.Namespace(planner=planner, checkpoint=None, set=list(overrides))),
-                     counterfactual=False)
+    config = replace(
+        _nav_config(argparse.Namespace(planner=planner, checkpoint=None, set=list(overrides))), counterfactual=False
+    )
     for s in range(seed, seed + count):
         yield s, run_episode(scenario, s, config, on_step)
 

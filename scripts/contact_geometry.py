@@ -34,14 +34,16 @@ def contacts(trace) -> list[dict]:
         if speed >= MOVING:
             angle = np.arctan2(offset[1], offset[0]) - np.arctan2(robot_vel[t, 1], robot_vel[t, 0])
             bearing = float(np.degrees((angle + np.pi) % (2 * np.pi) - np.pi))
-        rows.append({
-            "t": float(t * trace.dt),
-            "robot_speed": speed,
-            "bearing_deg": bearing,
-            "ped_speed": float(np.hypot(*ped_vel[t, j])),
-            "closing_speed": float(-np.dot(ped_vel[t, j] - robot_vel[t], offset) / np.linalg.norm(offset)),
-            "in_group": bool(trace.ped_group[j] >= 0),
-        })
+        rows.append(
+            {
+                "t": float(t * trace.dt),
+                "robot_speed": speed,
+                "bearing_deg": bearing,
+                "ped_speed": float(np.hypot(*ped_vel[t, j])),
+                "closing_speed": float(-np.dot(ped_vel[t, j] - robot_vel[t], offset) / np.linalg.norm(offset)),
+                "in_group": bool(trace.ped_group[j] >= 0),
+            }
+        )
     return rows
 
 
@@ -52,8 +54,11 @@ def summary(rows: list[dict], episodes: int) -> dict:
         "contacts": len(rows),
         "contacts_per_episode": len(rows) / episodes,
         "robot_standing": sum(r["bearing_deg"] is None for r in rows),
-        "abs_bearing_deg": {"ahead_below_30": int((bearings < 30).sum()), "side_30_to_120": int(((bearings >= 30) & (bearings < 120)).sum()),
-                            "behind_120_and_more": int((bearings >= 120).sum())},
+        "abs_bearing_deg": {
+            "ahead_below_30": int((bearings < 30).sum()),
+            "side_30_to_120": int(((bearings >= 30) & (bearings < 120)).sum()),
+            "behind_120_and_more": int((bearings >= 120).sum()),
+        },
         "median_robot_speed": float(np.median([r["robot_speed"] for r in rows])) if rows else None,
         "median_closing_speed": float(np.median([r["closing_speed"] for r in rows])) if rows else None,
         "with_group_members": sum(r["in_group"] for r in rows),
@@ -65,7 +70,12 @@ def main() -> None:
     rows = []
     for seed, result in episodes(load_scenario(args.scenario), args.planner, args.seed, args.episodes, args.set):
         rows += [{"seed": seed, **r} for r in contacts(result.trace)]
-    out = {"scenario": args.scenario, "planner": args.planner, "summary": summary(rows, args.episodes), "contacts": rows}
+    out = {
+        "scenario": args.scenario,
+        "planner": args.planner,
+        "summary": summary(rows, args.episodes),
+        "contacts": rows,
+    }
     print_report(out, args.json)
 
 

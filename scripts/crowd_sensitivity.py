@@ -35,17 +35,23 @@ from _episodes import print_report
 from tqdm import tqdm
 
 from groupnav.cli.args import seed_arg
+from groupnav.core.forces import SocialForceParams
+from groupnav.core.motion import Command
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, disturbance, mean_ci95, window_disturbance
 from groupnav.overrides import parse_overrides, settable_fields
-from groupnav.core.forces import SocialForceParams
-from groupnav.core.motion import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
 
 
-def robot_free_walk(scenario: Scenario, seed: int, steps: int, nudge: tuple[int, float] | None = None,
-                    at: int = 0, params: SocialForceParams | None = None) -> np.ndarray:
+def robot_free_walk(
+    scenario: Scenario,
+    seed: int,
+    steps: int,
+    nudge: tuple[int, float] | None = None,
+    at: int = 0,
+    params: SocialForceParams | None = None,
+) -> np.ndarray:
     """Positions (steps, N, 2) of the walkers present at the start of the robot-free episode,
     NaN where absent; with ``nudge`` (walkers, metres), that many walkers of the crowd
     before step ``at`` are moved that far (drawn from ``seed``: the same walkers and
@@ -75,8 +81,15 @@ def nudges(count: int, walkers: int, size: float, rng: np.random.Generator) -> n
 def deviation(scenario: Scenario, base: np.ndarray, nudged: np.ndarray, end: int) -> tuple[float, float]:
     """The ``disturbance`` metric of the nudged walk against the unnudged one (m), and the
     walkers' mean distance between the two at step ``end`` (a ``disturbance_window`` branch)."""
-    trace = EpisodeTrace(scenario.dt, np.zeros((len(nudged), 2)), 0.0, np.zeros(2), nudged,
-                         np.zeros(nudged.shape[1]), np.full(nudged.shape[1], -1))
+    trace = EpisodeTrace(
+        scenario.dt,
+        np.zeros((len(nudged), 2)),
+        0.0,
+        np.zeros(2),
+        nudged,
+        np.zeros(nudged.shape[1]),
+        np.full(nudged.shape[1], -1),
+    )
     trace.counterfactual_ped_xy = base
     trace.branch_end, trace.branch_ped_xy = np.array([end]), base[end][None]
     return float(disturbance(trace)["position_deviation"]), float(window_disturbance(trace))
@@ -94,8 +107,9 @@ def parse_sizes(text: str) -> list[float]:
 
 def crowd_params(items: list[str]) -> SocialForceParams:
     """SocialForceParams with ``crowd.KEY=VALUE`` overrides."""
-    values = parse_overrides(items, settable_fields(SocialForceParams, "crowd."), "crowd.KEY=VALUE",
-                             "SocialForceParams")
+    values = parse_overrides(
+        items, settable_fields(SocialForceParams, "crowd."), "crowd.KEY=VALUE", "SocialForceParams"
+    )
     return SocialForceParams(**{key.removeprefix("crowd."): value for key, value in values.items()})
 
 
@@ -109,16 +123,22 @@ def main() -> None:
     parser.add_argument("--at", type=float, default=2.0, help="seconds into the episode of the nudge")
     parser.add_argument("--window", type=float, default=2.0, help="seconds after the nudge of the second figure")
     parser.add_argument("--duration", type=float, default=24.0, help="seconds compared (about an episode's length)")
-    parser.add_argument("--set", action="append", default=[], metavar="crowd.KEY=VALUE",
-                        help="a crowd model constant (SocialForceParams field) for both runs; repeatable")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="crowd.KEY=VALUE",
+        help="a crowd model constant (SocialForceParams field) for both runs; repeatable",
+    )
     parser.add_argument("--json", action="store_true", help="print the summary and every episode as JSON")
     args = parser.parse_args()
     try:
         sizes = parse_sizes(args.nudge)
         params = crowd_params(args.set)
         if args.walkers < 1 or args.episodes < 1 or not 0 <= args.at < args.at + args.window <= args.duration:
-            raise GroupnavError("--walkers and --episodes must be >= 1, --at >= 0, --window > 0 and --at + --window "
-                                "at most --duration")
+            raise GroupnavError(
+                "--walkers and --episodes must be >= 1, --at >= 0, --window > 0 and --at + --window at most --duration"
+            )
         scenario = load_scenario(args.scenario)
     except GroupnavError as err:
         parser.exit(2, f"error: {err}\n")
@@ -133,16 +153,27 @@ def main() -> None:
             walk = robot_free_walk(scenario, seed, steps, (args.walkers, size), at, params)
             row[str(size)], row[f"{size} window"] = deviation(scenario, base, walk, end)
         rows.append(row)
-    summary = {"scenario": args.scenario, "seeds": [args.seed, args.seed + args.episodes - 1],
-               "walkers": args.walkers, "at_s": at * scenario.dt, "window_s": (end - at) * scenario.dt,
-               "crowd": {f.name: getattr(params, f.name) for f in fields(params)
-                         if getattr(params, f.name) != f.default},  # the constants --set changed
-               "duration_s": steps * scenario.dt, "deviation": {}, "window": {}}
+    summary = {
+        "scenario": args.scenario,
+        "seeds": [args.seed, args.seed + args.episodes - 1],
+        "walkers": args.walkers,
+        "at_s": at * scenario.dt,
+        "window_s": (end - at) * scenario.dt,
+        "crowd": {
+            f.name: getattr(params, f.name) for f in fields(params) if getattr(params, f.name) != f.default
+        },  # the constants --set changed
+        "duration_s": steps * scenario.dt,
+        "deviation": {},
+        "window": {},
+    }
     for size in sizes:
         for key, column in (("deviation", str(size)), ("window", f"{size} window")):
             values = np.array([r[column] for r in rows])
-            summary[key][str(size)] = {**mean_ci95(list(values)), "median": float(np.median(values)),
-                                       "max": float(values.max())}
+            summary[key][str(size)] = {
+                **mean_ci95(list(values)),
+                "median": float(np.median(values)),
+                "max": float(values.max()),
+            }
     print_report({"summary": summary, "episodes": rows}, args.json)
 
 

@@ -37,10 +37,10 @@ from _episodes import print_report
 from tqdm import tqdm
 
 from groupnav.cli.args import seed_arg
-from groupnav.nav.loop import score_records
-from groupnav.planning.spacetime import robot_force
 from groupnav.core.forces import SocialForceParams
 from groupnav.core.motion import Command
+from groupnav.nav.loop import score_records
+from groupnav.planning.spacetime import robot_force
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
 
@@ -70,8 +70,16 @@ class Search:
     time_weight: float = 0.0
 
 
-def plan_path(scenario: Scenario, start: np.ndarray, pos: np.ndarray, vel: np.ndarray, radius: np.ndarray,
-              layers: int, search: Search, params: SocialForceParams) -> tuple[np.ndarray, float] | None:
+def plan_path(
+    scenario: Scenario,
+    start: np.ndarray,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    radius: np.ndarray,
+    layers: int,
+    search: Search,
+    params: SocialForceParams,
+) -> tuple[np.ndarray, float] | None:
     """Grid positions at every layer (K + 1, 2), K ≤ ``layers``, of the least-force path from
     ``start`` (a grid point) to the goal through the walkers' future ``pos``, ``vel``
     (layers · steps per layer + 1, N, 2), and its force integral (m/s); ``None`` if no
@@ -106,8 +114,16 @@ def plan_path(scenario: Scenario, start: np.ndarray, pos: np.ndarray, vel: np.nd
             total = cost[leave] + search.time_weight * layer
             for s in sub:  # the force at a few of the layer's steps stands for all of them
                 step = k * per_layer + s
-                total = total + robot_force(src + s * dt * v, np.broadcast_to(v, src.shape), pos[step], vel[step],
-                                            radius, rs.radius, search.margin, params) * (layer / search.samples)
+                total = total + robot_force(
+                    src + s * dt * v,
+                    np.broadcast_to(v, src.shape),
+                    pos[step],
+                    vel[step],
+                    radius,
+                    rs.radius,
+                    search.margin,
+                    params,
+                ) * (layer / search.samples)
             better = total < new[enter]
             new[enter][better] = total[better]
             choice[k][enter][better] = m
@@ -135,8 +151,16 @@ def constant_velocity_future(world: World, steps: int) -> tuple[np.ndarray, np.n
 FORECASTS = {"true": robot_free_future, "cv": constant_velocity_future}
 
 
-def run_clairvoyant(scenario: Scenario, seed: int, deadline: float, replan: float, forecast: str, search: Search,
-                    params: SocialForceParams, window: float = 2.0) -> dict:
+def run_clairvoyant(
+    scenario: Scenario,
+    seed: int,
+    deadline: float,
+    replan: float,
+    forecast: str,
+    search: Search,
+    params: SocialForceParams,
+    window: float = 2.0,
+) -> dict:
     """Drives the robot along least-force paths (linear between layers), planned at the start
     and again every ``replan`` s (0: never) on the ``forecast`` of the crowd as it is then,
     and scores the episode with its robot-free counterfactual and, every ``window`` s (0:
@@ -177,13 +201,37 @@ def run_clairvoyant(scenario: Scenario, seed: int, deadline: float, replan: floa
         if world.robot_at_goal():
             break
     records.append(world.ground_truth())
-    trace, m = score_records(scenario, seed, records, world.robot.limits.radius, world.robot_goal.copy(),
-                             branches=branches, window=every_window)
+    trace, m = score_records(
+        scenario,
+        seed,
+        records,
+        world.robot.limits.radius,
+        world.robot_goal.copy(),
+        branches=branches,
+        window=every_window,
+    )
     speed = np.linalg.norm(np.diff(trace.robot_xy, axis=0), axis=1) / trace.dt
-    return {"seed": seed, "planned": True, "plans": len(forces), "first_plan_force_integral": forces[0],
-            "still_time_frac": float((speed < 0.1).mean()),
-            **{k: m[k] for k in ("success", "collisions", "min_gap", "disturbance", "disturbance_window", "time_to_goal",
-                                 "group_intrusions", "path_ratio", "personal_time_frac")}}
+    return {
+        "seed": seed,
+        "planned": True,
+        "plans": len(forces),
+        "first_plan_force_integral": forces[0],
+        "still_time_frac": float((speed < 0.1).mean()),
+        **{
+            k: m[k]
+            for k in (
+                "success",
+                "collisions",
+                "min_gap",
+                "disturbance",
+                "disturbance_window",
+                "time_to_goal",
+                "group_intrusions",
+                "path_ratio",
+                "personal_time_frac",
+            )
+        },
+    }
 
 
 def main() -> None:
@@ -193,16 +241,27 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--deadline", type=float, default=28.0, help="arrive within this many seconds")
     parser.add_argument("--replan", type=float, default=2.0, help="seconds between plans (0: plan once)")
-    parser.add_argument("--forecast", choices=sorted(FORECASTS), default="true",
-                        help="plan on the crowd's true robot-free future, or on each walker's present velocity")
+    parser.add_argument(
+        "--forecast",
+        choices=sorted(FORECASTS),
+        default="true",
+        help="plan on the crowd's true robot-free future, or on each walker's present velocity",
+    )
     parser.add_argument("--cell", type=float, default=Search.cell, help="grid cell (m)")
     parser.add_argument("--layer", type=float, default=Search.layer, help="seconds between grid layers")
-    parser.add_argument("--samples", type=int, default=Search.samples, help="steps per layer at which the force is evaluated")
+    parser.add_argument(
+        "--samples", type=int, default=Search.samples, help="steps per layer at which the force is evaluated"
+    )
     parser.add_argument("--margin", type=float, default=Search.margin, help="least gap to any walker in the plan (m)")
-    parser.add_argument("--time-weight", type=float, default=Search.time_weight,
-                        help="cost of a second, in m/s of force integral")
-    parser.add_argument("--window", type=float, default=2.0,
-                        help="seconds between the robot-free branches of disturbance_window (0: none)")
+    parser.add_argument(
+        "--time-weight", type=float, default=Search.time_weight, help="cost of a second, in m/s of force integral"
+    )
+    parser.add_argument(
+        "--window",
+        type=float,
+        default=2.0,
+        help="seconds between the robot-free branches of disturbance_window (0: none)",
+    )
     parser.add_argument("--json", action="store_true", help="print the summary and every episode as JSON")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
@@ -210,27 +269,50 @@ def main() -> None:
     if args.cell <= 0 or per_layer < 1 or abs(per_layer * scenario.dt - args.layer) > 1e-9:
         parser.error(f"--cell must be > 0 and --layer a multiple of the scenario's step ({scenario.dt} s)")
     if not 1 <= args.samples <= per_layer or args.deadline <= 0 or args.replan < 0 or args.window < 0:
-        parser.error(f"--samples must be 1 … {per_layer} (steps per layer), --deadline > 0, --replan ≥ 0 "
-                     "and --window ≥ 0")
-    if args.replan > 0 and (round(args.replan / args.layer) < 1
-                            or abs(round(args.replan / args.layer) * args.layer - args.replan) > 1e-9):
+        parser.error(
+            f"--samples must be 1 … {per_layer} (steps per layer), --deadline > 0, --replan ≥ 0 and --window ≥ 0"
+        )
+    if args.replan > 0 and (
+        round(args.replan / args.layer) < 1 or abs(round(args.replan / args.layer) * args.layer - args.replan) > 1e-9
+    ):
         parser.error(f"--replan must be 0 or a multiple of --layer ({args.layer} s)")
     search = Search(args.cell, args.layer, args.samples, args.margin, args.time_weight)
     params = SocialForceParams()
-    rows = [run_clairvoyant(scenario, seed, args.deadline, args.replan, args.forecast, search, params, args.window)
-            for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="episodes")]
+    rows = [
+        run_clairvoyant(scenario, seed, args.deadline, args.replan, args.forecast, search, params, args.window)
+        for seed in tqdm(range(args.seed, args.seed + args.episodes), desc="episodes")
+    ]
     ok = [r for r in rows if r["planned"]]
 
     def mean(key: str) -> float | None:
         x = [r[key] for r in ok if r[key] is not None]
         return float(np.mean(x)) if x else None
 
-    summary = {"scenario": scenario.name, "seeds": [args.seed, args.seed + args.episodes - 1],
-               "deadline_s": args.deadline, "replan_s": args.replan, "forecast": args.forecast, **asdict(search),
-               "planned": len(ok), "episodes": len(rows), "success_rate": mean("success"),
-               "window_s": args.window,
-               **{k: mean(k) for k in ("disturbance", "disturbance_window", "collisions", "time_to_goal", "group_intrusions", "path_ratio",
-                                       "still_time_frac", "personal_time_frac")}}
+    summary = {
+        "scenario": scenario.name,
+        "seeds": [args.seed, args.seed + args.episodes - 1],
+        "deadline_s": args.deadline,
+        "replan_s": args.replan,
+        "forecast": args.forecast,
+        **asdict(search),
+        "planned": len(ok),
+        "episodes": len(rows),
+        "success_rate": mean("success"),
+        "window_s": args.window,
+        **{
+            k: mean(k)
+            for k in (
+                "disturbance",
+                "disturbance_window",
+                "collisions",
+                "time_to_goal",
+                "group_intrusions",
+                "path_ratio",
+                "still_time_frac",
+                "personal_time_frac",
+            )
+        },
+    }
     print_report({"summary": summary, "episodes": rows}, args.json)
 
 

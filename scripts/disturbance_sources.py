@@ -29,7 +29,7 @@ def walker_deviation(trace) -> tuple[np.ndarray, np.ndarray]:
     """Each compared walker's mean deviation from its counterfactual (m) and its closest
     centre distance to the robot (m), the walkers ``disturbance`` averages over."""
     real, _, both, dev = counterfactual_deviation(trace)
-    to_robot = np.linalg.norm(np.nan_to_num(real, nan=np.inf) - trace.robot_xy[:len(real), None], axis=-1)
+    to_robot = np.linalg.norm(np.nan_to_num(real, nan=np.inf) - trace.robot_xy[: len(real), None], axis=-1)
     seen = both.sum(0)
     walkers = seen > 0
     closest = np.where(both, to_robot, np.inf).min(axis=0)
@@ -47,18 +47,30 @@ def main() -> None:
         trace = run_episode(scenario, seed, NavConfig(planner=args.planner)).trace
         length = len(trace.robot_xy) * trace.dt
         # half a step short of the episode's length: the same number of recorded steps
-        parked = run_episode(replace(scenario, duration=length - 0.5 * trace.dt), seed,
-                             NavConfig(planner="direct", local=parked_local, stop_at_goal=False)).trace
+        parked = run_episode(
+            replace(scenario, duration=length - 0.5 * trace.dt),
+            seed,
+            NavConfig(planner="direct", local=parked_local, stop_at_goal=False),
+        ).trace
         dev, closest = walker_deviation(trace)
         walkers.append(np.stack([dev, closest], 1))
-        rows.append({"seed": seed, "seconds": length, "disturbance": disturbance(trace)["position_deviation"],
-                     "parked_disturbance": disturbance(parked)["position_deviation"],
-                     "parked_moved": float(np.linalg.norm(parked.robot_xy[-1] - parked.robot_xy[0]))})
+        rows.append(
+            {
+                "seed": seed,
+                "seconds": length,
+                "disturbance": disturbance(trace)["position_deviation"],
+                "parked_disturbance": disturbance(parked)["position_deviation"],
+                "parked_moved": float(np.linalg.norm(parked.robot_xy[-1] - parked.robot_xy[0])),
+            }
+        )
     allw = np.concatenate(walkers)
     near = allw[:, 1] <= args.near
     total = float(allw[:, 0].sum())
     summary = {
-        "planner": args.planner, "scenario": scenario.name, "episodes": args.episodes, "near_m": args.near,
+        "planner": args.planner,
+        "scenario": scenario.name,
+        "episodes": args.episodes,
+        "near_m": args.near,
         "disturbance": float(np.mean([r["disturbance"] for r in rows])),
         "parked_disturbance": float(np.mean([r["parked_disturbance"] for r in rows])),
         "walkers": int(len(allw)),

@@ -39,14 +39,28 @@ def events(trace, recent: float, followed=None, before: float = 4.0) -> list[dic
     window = round(before / trace.dt)
     rows = []
     for t, j in zip(*np.nonzero(contact_starts(robot_gaps(trace)))):
-        rows.append({"kind": "contact", "t": float(t * trace.dt), "group": int(trace.ped_group[j]),
-                     "age": float(t * trace.dt - born[j]), "respawned": bool(born[j] > 0)})
+        rows.append(
+            {
+                "kind": "contact",
+                "t": float(t * trace.dt),
+                "group": int(trace.ped_group[j]),
+                "age": float(t * trace.dt - born[j]),
+                "respawned": bool(born[j] > 0),
+            }
+        )
     gids, inside = group_spaces(trace)
     for t, col in zip(*np.nonzero(event_starts(inside))):
         members = np.flatnonzero((trace.ped_group == gids[col]) & present[t])
         youngest = members[np.argmax(born[members])]
-        rows.append({"kind": "intrusion", "t": float(t * trace.dt), "group": int(gids[col]),
-                     "age": float(t * trace.dt - born[youngest]), "respawned": bool(born[youngest] > 0)})
+        rows.append(
+            {
+                "kind": "intrusion",
+                "t": float(t * trace.dt),
+                "group": int(gids[col]),
+                "age": float(t * trace.dt - born[youngest]),
+                "respawned": bool(born[youngest] > 0),
+            }
+        )
     for r in rows:
         r["recent"] = r["respawned"] and r["age"] < recent
         k = round(r["t"] / trace.dt)
@@ -63,9 +77,12 @@ def summary(rows: list[dict], episodes: int) -> dict:
     out = {"episodes": episodes}
     for kind in ("contact", "intrusion"):
         mine = [r for r in rows if r["kind"] == kind]
-        out[kind] = {"per_episode": len(mine) / episodes, "recent": sum(r["recent"] for r in mine),
-                     "recent_share": sum(r["recent"] for r in mine) / len(mine) if mine else None,
-                     "slow_before": sum(r["speed_before"] < SLOW for r in mine)}
+        out[kind] = {
+            "per_episode": len(mine) / episodes,
+            "recent": sum(r["recent"] for r in mine),
+            "recent_share": sum(r["recent"] for r in mine) / len(mine) if mine else None,
+            "slow_before": sum(r["speed_before"] < SLOW for r in mine),
+        }
     return out
 
 
@@ -83,8 +100,13 @@ def main() -> None:
     rows = []
     for seed, result in episodes(scenario, args.planner, args.seed, args.episodes, args.set):
         rows += [{"seed": seed, **r} for r in events(result.trace, args.recent, result.followed, args.before)]
-    out = {"scenario": scenario.name, "respawn_clearance": scenario.respawn_clearance, "planner": args.planner,
-           "summary": summary(rows, args.episodes), "events": rows}
+    out = {
+        "scenario": scenario.name,
+        "respawn_clearance": scenario.respawn_clearance,
+        "planner": args.planner,
+        "summary": summary(rows, args.episodes),
+        "events": rows,
+    }
     print_report(out, args.json)
 
 

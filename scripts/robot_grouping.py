@@ -27,7 +27,9 @@ def main(seeds: list[int]) -> None:
     neural.same_group_flags = recording  # observe the planner's own calls
     for seed in seeds:
         grouped.clear()
-        run_episode(load_scenario("paper-6groups"), seed, NavConfig(planner="group-navigan-paper", counterfactual=False))
+        run_episode(
+            load_scenario("paper-6groups"), seed, NavConfig(planner="group-navigan-paper", counterfactual=False)
+        )
         print(f"seed {seed}: robot in a group at {sum(grouped)} of {len(grouped)} planning calls")
 
 

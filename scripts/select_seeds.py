@@ -21,9 +21,9 @@ from pathlib import Path
 
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
-from groupnav.predict.tables import evaluate_split
 from groupnav.predict.checkpoint import load_checkpoint
 from groupnav.predict.registry import model_spec
+from groupnav.predict.tables import evaluate_split
 from groupnav.predict.weights import shipped_weights
 
 
@@ -36,9 +36,16 @@ def candidate(path: Path) -> dict:
         sys.exit(str(exc))
     except (KeyError, TypeError) as exc:
         sys.exit(f"{path}: a checkpoint without validation metrics ({type(exc).__name__}: {exc})")
-    return {"path": str(path), "model": state["model_type"], "split": protocol["split"],
-            "obs_len": protocol["obs_len"], "pred_len": protocol["pred_len"], "seed": config.get("seed"),
-            "iteration": state["iteration"], "val": {"ade": val["ade"], "fde": val["fde"]}}
+    return {
+        "path": str(path),
+        "model": state["model_type"],
+        "split": protocol["split"],
+        "obs_len": protocol["obs_len"],
+        "pred_len": protocol["pred_len"],
+        "seed": config.get("seed"),
+        "iteration": state["iteration"],
+        "val": {"ade": val["ade"], "fde": val["fde"]},
+    }
 
 
 def _mean(figures: list[dict]) -> dict:
@@ -59,8 +66,9 @@ def main() -> None:
     for (model, split, obs_len, pred_len), cands in groups.items():
         for c in cands:
             goal = "oracle" if model_spec(model).uses_goals else "none"
-            test = evaluate_split(model, split, WindowConfig(obs_len=obs_len, pred_len=pred_len), 20, 0, goal,
-                                  checkpoint=c["path"])
+            test = evaluate_split(
+                model, split, WindowConfig(obs_len=obs_len, pred_len=pred_len), 20, 0, goal, checkpoint=c["path"]
+            )
             c["test"] = {k: test[k] for k in ("scene_min", "per_ped", "k1")}
         best = min(cands, key=lambda c: c["val"]["ade"])
         best["chosen"] = True
@@ -73,23 +81,31 @@ def main() -> None:
                 os.replace(tmp, target)
     rows = [c for cands in groups.values() for c in cands]
     # the chosen models' mean test figure, and the mean over every candidate: what a seed gives on average
-    means = {"chosen": _mean([c["test"]["scene_min"] for c in chosen]),
-             "every_seed": _mean([_mean([c["test"]["scene_min"] for c in cands]) for cands in groups.values()])}
+    means = {
+        "chosen": _mean([c["test"]["scene_min"] for c in chosen]),
+        "every_seed": _mean([_mean([c["test"]["scene_min"] for c in cands]) for cands in groups.values()]),
+    }
     if args.json:
         print(json.dumps({"candidates": rows, "mean_test_scene_min": means}, indent=2))
         return
-    print("| model | split | seed | checkpoint | best at iteration | val scene-min ADE / FDE "
-          "| test scene-min ADE / FDE | test per-ped min | test K = 1 | chosen |")
+    print(
+        "| model | split | seed | checkpoint | best at iteration | val scene-min ADE / FDE "
+        "| test scene-min ADE / FDE | test per-ped min | test K = 1 | chosen |"
+    )
     print("|" + " --- |" * 10)
     for c in rows:
         t = c["test"]
-        print(f"| {c['model']} | {c['split']} | {c['seed']} | `{c['path']}` | {c['iteration']} "
-              f"| {c['val']['ade']:.4f} / {c['val']['fde']:.4f} | "
-              + " | ".join(f"{t[k]['ade']:.3f} / {t[k]['fde']:.3f}" for k in ("scene_min", "per_ped", "k1"))
-              + f" | {'yes' if c.get('chosen') else ''} |")
-    print(f"\nmean test scene-min ADE / FDE over {len(chosen)} (model, split): chosen "
-          f"{means['chosen']['ade']:.3f} / {means['chosen']['fde']:.3f}; every seed (each split's candidates "
-          f"averaged first) {means['every_seed']['ade']:.3f} / {means['every_seed']['fde']:.3f}")
+        print(
+            f"| {c['model']} | {c['split']} | {c['seed']} | `{c['path']}` | {c['iteration']} "
+            f"| {c['val']['ade']:.4f} / {c['val']['fde']:.4f} | "
+            + " | ".join(f"{t[k]['ade']:.3f} / {t[k]['fde']:.3f}" for k in ("scene_min", "per_ped", "k1"))
+            + f" | {'yes' if c.get('chosen') else ''} |"
+        )
+    print(
+        f"\nmean test scene-min ADE / FDE over {len(chosen)} (model, split): chosen "
+        f"{means['chosen']['ade']:.3f} / {means['chosen']['fde']:.3f}; every seed (each split's candidates "
+        f"averaged first) {means['every_seed']['ade']:.3f} / {means['every_seed']['fde']:.3f}"
+    )
 
 
 if __name__ == "__main__":

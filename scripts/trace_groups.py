@@ -27,10 +27,21 @@ MATCH = 0.5  # m
 def plan_row(r: StepRecord, radius: float) -> dict:
     near = [t for t in r.tracks if np.hypot(*(t.position - r.true_pose[:2])) <= radius]
     pairs = [] if r.plan.group_pairs is None else np.asarray(r.plan.group_pairs).tolist()
-    return {"t": round(r.t, 2), "robot": r.true_pose[:2].round(2).tolist(), "source": r.plan.source,
-            "tracks": [{"id": t.id, "position": t.position.round(2).tolist(), "velocity": t.velocity.round(2).tolist(),
-                        "history_valid": t.history_valid} for t in near],
-            "pairs": [p for p in pairs if {p[0], p[1]} <= {t.id for t in near}]}
+    return {
+        "t": round(r.t, 2),
+        "robot": r.true_pose[:2].round(2).tolist(),
+        "source": r.plan.source,
+        "tracks": [
+            {
+                "id": t.id,
+                "position": t.position.round(2).tolist(),
+                "velocity": t.velocity.round(2).tolist(),
+                "history_valid": t.history_valid,
+            }
+            for t in near
+        ],
+        "pairs": [p for p in pairs if {p[0], p[1]} <= {t.id for t in near}],
+    }
 
 
 def add_truth(row: dict, walkers: np.ndarray, groups: np.ndarray) -> None:
@@ -83,15 +94,29 @@ def main() -> None:
         scored = len(rows)
         intrusions += int(result.metrics["group_intrusions"])
     if not rows:
-        parser.error("no social plan in the window: --planner needs a social planner (group-navigan, ...) "
-                     "and the window must fall within the episode")
+        parser.error(
+            "no social plan in the window: --planner needs a social planner (group-navigan, ...) "
+            "and the window must fall within the episode"
+        )
     missed, false = sum(len(r["missed"]) for r in rows), sum(len(r["false"]) for r in rows)
     together, planned = sum(r["together"] for r in rows), sum(r["planned"] for r in rows)
-    out = {"scenario": scenario.name, "planner": args.planner, "seed": args.seed, "episodes": args.episodes,
-           "summary": {"plans": len(rows), "missed_pairs": missed, "false_pairs": false, "true_pairs": together,
-                       "planned_pairs": planned, "pair_recall": 1 - missed / together if together else None,
-                       "pair_precision": 1 - false / planned if planned else None, "group_intrusions": intrusions},
-           "plans": rows}
+    out = {
+        "scenario": scenario.name,
+        "planner": args.planner,
+        "seed": args.seed,
+        "episodes": args.episodes,
+        "summary": {
+            "plans": len(rows),
+            "missed_pairs": missed,
+            "false_pairs": false,
+            "true_pairs": together,
+            "planned_pairs": planned,
+            "pair_recall": 1 - missed / together if together else None,
+            "pair_precision": 1 - false / planned if planned else None,
+            "group_intrusions": intrusions,
+        },
+        "plans": rows,
+    }
     print_report(out, args.json)
 
 

@@ -29,9 +29,17 @@ SIDE = 20.0  # deg
 
 def step_row(r: StepRecord) -> dict:
     x, y, yaw = (float(a) for a in r.true_pose)
-    row = {"t": round(r.t, 2), "robot": [round(x, 2), round(y, 2)], "heading": round(math.degrees(yaw), 1),
-           "v": round(r.command.v, 2), "omega": round(r.command.omega, 2), "way": None, "off": None,
-           "source": r.plan.source if r.plan is not None else None, "nearest": None}
+    row = {
+        "t": round(r.t, 2),
+        "robot": [round(x, 2), round(y, 2)],
+        "heading": round(math.degrees(yaw), 1),
+        "v": round(r.command.v, 2),
+        "omega": round(r.command.omega, 2),
+        "way": None,
+        "off": None,
+        "source": r.plan.source if r.plan is not None else None,
+        "nearest": None,
+    }
     if r.local_path is not None and len(r.local_path):
         dx, dy = r.local_path[-1] - r.true_pose[:2]
         way = math.atan2(dy, dx)
@@ -40,16 +48,22 @@ def step_row(r: StepRecord) -> dict:
     if r.tracks:
         gaps = np.hypot(*(np.array([t.position for t in r.tracks]) - r.true_pose[:2]).T)
         k = int(np.argmin(gaps))
-        row["nearest"] = {"distance": round(float(gaps[k]), 2), "position": r.tracks[k].position.round(2).tolist(),
-                          "velocity": r.tracks[k].velocity.round(2).tolist()}
+        row["nearest"] = {
+            "distance": round(float(gaps[k]), 2),
+            "position": r.tracks[k].position.round(2).tolist(),
+            "velocity": r.tracks[k].velocity.round(2).tolist(),
+        }
     return row
 
 
 def summary(rows: list[dict], dt: float) -> dict:
     spin = sum(r["v"] < STAND and abs(r["omega"]) > TURN for r in rows)
     sides = [math.copysign(1, r["off"]) for r in rows if r["off"] is not None and abs(r["off"]) > SIDE]
-    return {"steps": len(rows), "turning_on_the_spot_s": round(spin * dt, 2),
-            "side_changes": int(sum(a != b for a, b in zip(sides, sides[1:])))}
+    return {
+        "steps": len(rows),
+        "turning_on_the_spot_s": round(spin * dt, 2),
+        "side_changes": int(sum(a != b for a, b in zip(sides, sides[1:]))),
+    }
 
 
 def main() -> None:
@@ -59,13 +73,26 @@ def main() -> None:
     check_window(parser, args)
     scenario = load_scenario(args.scenario)
     rows: list[dict] = []
-    [(_, result)] = episodes(scenario, args.planner, args.seed, 1, args.set,
-                             lambda r: rows.append(step_row(r)) if args.start <= r.t <= args.end else None)
-    out = {"scenario": scenario.name, "planner": args.planner, "seed": args.seed,
-           "summary": {**summary(rows, result.trace.dt), "success": bool(result.metrics["success"]),
-                       "collisions": int(result.metrics["collisions"]),
-                       "group_intrusions": int(result.metrics["group_intrusions"])},
-           "steps": rows}
+    [(_, result)] = episodes(
+        scenario,
+        args.planner,
+        args.seed,
+        1,
+        args.set,
+        lambda r: rows.append(step_row(r)) if args.start <= r.t <= args.end else None,
+    )
+    out = {
+        "scenario": scenario.name,
+        "planner": args.planner,
+        "seed": args.seed,
+        "summary": {
+            **summary(rows, result.trace.dt),
+            "success": bool(result.metrics["success"]),
+            "collisions": int(result.metrics["collisions"]),
+            "group_intrusions": int(result.metrics["group_intrusions"]),
+        },
+        "steps": rows,
+    }
     print_report(out, args.json)
 
 

@@ -22,15 +22,26 @@ def row(run: Path) -> list[str]:
     elapsed = log[-1]["elapsed_s"]
     val = best["metrics"]["val"]["scene_min"]
     return [
-        cfg["model"], cfg["split"], f"{last['iteration']} / {round(cfg['epochs'] * per_epoch)}",
-        f"{elapsed / 60:.1f}", f"{last['iteration'] / elapsed:.2f}", str(best["iteration"]),
+        cfg["model"],
+        cfg["split"],
+        f"{last['iteration']} / {round(cfg['epochs'] * per_epoch)}",
+        f"{elapsed / 60:.1f}",
+        f"{last['iteration'] / elapsed:.2f}",
+        str(best["iteration"]),
         f"{val['ade']:.3f} / {val['fde']:.3f}",
     ]
 
 
 def main(paths: list[str]) -> None:
-    header = ["model", "split", "iterations done / planned", "wall min", "it/s", "best at iteration",
-              "best val scene-min ADE / FDE"]
+    header = [
+        "model",
+        "split",
+        "iterations done / planned",
+        "wall min",
+        "it/s",
+        "best at iteration",
+        "best val scene-min ADE / FDE",
+    ]
     print("| " + " | ".join(header) + " |")
     print("|" + "|".join(" --- " for _ in header) + "|")
     for p in paths:

@@ -21,8 +21,13 @@ import numpy as np
 import groupnav.nav.planners as planners
 from groupnav.cli.args import seed_arg
 from groupnav.nav.experiments import run_experiment
-from groupnav.planning.classical import (CONTROLLERS, OrcaConfig, OrcaController, SocialForceController,
-                                        SocialForceRobotConfig)
+from groupnav.planning.classical import (
+    CONTROLLERS,
+    OrcaConfig,
+    OrcaController,
+    SocialForceController,
+    SocialForceRobotConfig,
+)
 from groupnav.sim.scenario import load_scenario
 
 ROBOTS = {"orca": (OrcaController, OrcaConfig), "social-force": (SocialForceController, SocialForceRobotConfig)}

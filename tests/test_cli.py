@@ -64,14 +64,26 @@ def test_cv_matches_reference(capsys, data_root):
     code, out, _ = run(capsys, "predict", "table", "--models", "cv,linear", "--data-dir", str(data_root), "--json")
     table = json.loads(out)
     cv = next(r for r in table["rows"] if r["model"] == "cv")
-    ref = {"eth": (0.67, 1.36), "hotel": (0.26, 0.48), "univ": (0.31, 0.67), "zara1": (0.25, 0.54), "zara2": (0.21, 0.45)}
+    ref = {
+        "eth": (0.67, 1.36),
+        "hotel": (0.26, 0.48),
+        "univ": (0.31, 0.67),
+        "zara1": (0.25, 0.54),
+        "zara2": (0.21, 0.45),
+    }
     for split, (ade, fde) in ref.items():
         assert abs(cv["splits"][split]["ade"] - ade) <= 0.03 and abs(cv["splits"][split]["fde"] - fde) <= 0.03
     assert abs(cv["avg"]["ade"] - 0.34) <= 0.02 and abs(cv["avg"]["fde"] - 0.70) <= 0.02
 
 
-@pytest.mark.parametrize("command", [["demo"], ["sim", "track-eval", "--scenario", "paper-2groups"],
-                                     ["nav", "run", "--scenario", "paper-2groups", "--planner", "direct"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["demo"],
+        ["sim", "track-eval", "--scenario", "paper-2groups"],
+        ["nav", "run", "--scenario", "paper-2groups", "--planner", "direct"],
+    ],
+)
 def test_negative_seed_is_refused(capsys, command):
     with pytest.raises(SystemExit) as exit_:
         main([*command, "--seed", "-1"])
@@ -83,7 +95,18 @@ def test_unwritable_output_folder_is_refused_before_the_sweep(capsys, tmp_path, 
     blocker.write_text("")
     ran = []
     monkeypatch.setattr("groupnav.nav.experiments._episode", lambda *a: ran.append(a))
-    code, _, err = run(capsys, "nav", "run", "--scenario", "paper-2groups", "--planner", "direct", "--episodes", "1",
-                       "--out", str(blocker / "runs"))
+    code, _, err = run(
+        capsys,
+        "nav",
+        "run",
+        "--scenario",
+        "paper-2groups",
+        "--planner",
+        "direct",
+        "--episodes",
+        "1",
+        "--out",
+        str(blocker / "runs"),
+    )
     assert code == 2 and err.startswith(f"groupnav: error: {blocker / 'runs'}: ") and "Traceback" not in err
     assert not ran

@@ -9,8 +9,13 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def test_robot_stack_example_drives_the_robot_toward_its_goal():
-    out = subprocess.run([sys.executable, str(EXAMPLES / "robot_stack.py"), "--scans", "40"],
-                         capture_output=True, text=True, timeout=120, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, str(EXAMPLES / "robot_stack.py"), "--scans", "40"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    ).stdout
     found = re.search(r"robot at \(([-\d.]+), ([-\d.]+)\), (\d+) people tracked, (\d+) groups.*v = ([-\d.]+) m/s", out)
     assert found, out
     x, y, people, groups, v = (float(g) for g in found.groups())

@@ -16,11 +16,18 @@ from groupnav.perception.detector import detect, scan_fault
 from groupnav.perception.types import PriorMap, Scan
 from groupnav.sim.scenario import MAX_DURATION, MAX_PEOPLE, MAX_SIDE, parse_scenario, place, tomllib  # tomli on 3.10
 
-FUZZ = settings(max_examples=80, deadline=2000, database=None,
-                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=80,
+    deadline=2000,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 
-NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**12, 10**12),
-                    st.sampled_from([0, 1, -1, 0.5, 1e308, -0.0, 1e-320]))
+NUMBERS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**12), 10**12),
+    st.sampled_from([0, 1, -1, 0.5, 1e308, -0.0, 1e-320]),
+)
 NUMBER_TEXT = st.one_of(NUMBERS.map(str), st.sampled_from(["nan", "inf", "-inf", "1e300", "x", "", "1,5", "0x10"]))
 
 
@@ -29,12 +36,18 @@ def _one_line(exc: GroupnavError) -> None:
 
 
 @FUZZ
-@given(lines=st.lists(st.one_of(
-    st.tuples(st.integers(0, 10**6), st.integers(0, 50), st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)).map(
-        lambda v: "\t".join(map(str, v))),
-    st.lists(NUMBER_TEXT, min_size=0, max_size=6).map(" ".join),
-    st.text(max_size=30),
-), max_size=25))
+@given(
+    lines=st.lists(
+        st.one_of(
+            st.tuples(st.integers(0, 10**6), st.integers(0, 50), st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)).map(
+                lambda v: "\t".join(map(str, v))
+            ),
+            st.lists(NUMBER_TEXT, min_size=0, max_size=6).map(" ".join),
+            st.text(max_size=30),
+        ),
+        max_size=25,
+    )
+)
 def test_trajectory_reader(tmp_path_factory, lines):
     path = tmp_path_factory.mktemp("traj") / "f.txt"
     path.write_bytes("\n".join(lines).encode("utf-8", "surrogatepass"))  # invalid UTF-8 too
@@ -56,26 +69,46 @@ def mostly(valid: st.SearchStrategy, bad: st.SearchStrategy) -> st.SearchStrateg
 COORD = st.floats(0.3, 5.5)
 POINT = mostly(st.lists(COORD, min_size=2, max_size=2), st.lists(NUMBERS, min_size=0, max_size=3))
 POSITIVE = mostly(st.floats(0.05, 3.0), NUMBERS)
-GROUP = st.fixed_dictionaries({"size": mostly(st.integers(2, 6), st.one_of(NUMBERS, st.just(MAX_PEOPLE + 1)))}, optional={
-    "start": POINT, "goal": POINT, "heading_deg": mostly(st.floats(-360, 360), NUMBERS), "spacing": POSITIVE,
-    "radius": mostly(st.tuples(st.floats(0.05, 0.3), st.floats(0.3, 0.5)).map(list), POINT),
-    "start_region": mostly(st.tuples(COORD, COORD).map(lambda p: [p[0], p[1], p[0] + 0.5, p[1] + 0.5]),
-                           st.lists(NUMBERS, min_size=4, max_size=4)),
-    "speed": st.fixed_dictionaries({}, optional={"mean": POSITIVE, "std": POSITIVE, "min": POSITIVE, "max": POSITIVE}),
-})
-SCENARIO = st.fixed_dictionaries({
-    "area": st.fixed_dictionaries({"width": mostly(st.floats(6, 40), NUMBERS),
-                                   "height": mostly(st.floats(6, 40), NUMBERS)}),
-    "robot": st.fixed_dictionaries({"start": POINT, "goal": POINT}, optional={"radius": POSITIVE, "max_speed": POSITIVE}),
-}, optional={
-    "name": mostly(st.from_regex(r"[a-z0-9-]{1,8}", fullmatch=True), st.one_of(st.text(max_size=12), st.just("../x"))),
-    "duration": mostly(st.floats(0.1, 60), st.one_of(NUMBERS, st.just(MAX_DURATION + 1))),
-    "dt": mostly(st.floats(0.01, 0.1), NUMBERS), "seed": mostly(st.integers(0, 100), st.integers(-5, 2**70)),
-    "on_goal": mostly(st.sampled_from(["respawn", "leave"]), st.text(max_size=8)),
-    "groups": st.lists(GROUP, max_size=3), "individuals": st.lists(GROUP, max_size=3),
-    "walls": st.lists(st.fixed_dictionaries({"start": POINT, "end": POINT}), max_size=3),
-    "colour": st.just("red"),
-})
+GROUP = st.fixed_dictionaries(
+    {"size": mostly(st.integers(2, 6), st.one_of(NUMBERS, st.just(MAX_PEOPLE + 1)))},
+    optional={
+        "start": POINT,
+        "goal": POINT,
+        "heading_deg": mostly(st.floats(-360, 360), NUMBERS),
+        "spacing": POSITIVE,
+        "radius": mostly(st.tuples(st.floats(0.05, 0.3), st.floats(0.3, 0.5)).map(list), POINT),
+        "start_region": mostly(
+            st.tuples(COORD, COORD).map(lambda p: [p[0], p[1], p[0] + 0.5, p[1] + 0.5]),
+            st.lists(NUMBERS, min_size=4, max_size=4),
+        ),
+        "speed": st.fixed_dictionaries(
+            {}, optional={"mean": POSITIVE, "std": POSITIVE, "min": POSITIVE, "max": POSITIVE}
+        ),
+    },
+)
+SCENARIO = st.fixed_dictionaries(
+    {
+        "area": st.fixed_dictionaries(
+            {"width": mostly(st.floats(6, 40), NUMBERS), "height": mostly(st.floats(6, 40), NUMBERS)}
+        ),
+        "robot": st.fixed_dictionaries(
+            {"start": POINT, "goal": POINT}, optional={"radius": POSITIVE, "max_speed": POSITIVE}
+        ),
+    },
+    optional={
+        "name": mostly(
+            st.from_regex(r"[a-z0-9-]{1,8}", fullmatch=True), st.one_of(st.text(max_size=12), st.just("../x"))
+        ),
+        "duration": mostly(st.floats(0.1, 60), st.one_of(NUMBERS, st.just(MAX_DURATION + 1))),
+        "dt": mostly(st.floats(0.01, 0.1), NUMBERS),
+        "seed": mostly(st.integers(0, 100), st.integers(-5, 2**70)),
+        "on_goal": mostly(st.sampled_from(["respawn", "leave"]), st.text(max_size=8)),
+        "groups": st.lists(GROUP, max_size=3),
+        "individuals": st.lists(GROUP, max_size=3),
+        "walls": st.lists(st.fixed_dictionaries({"start": POINT, "end": POINT}), max_size=3),
+        "colour": st.just("red"),
+    },
+)
 
 
 @FUZZ
@@ -117,9 +150,14 @@ BOX = PriorMap(np.array([[[0, 0], [12, 0]], [[12, 0], [12, 8]], [[12, 8], [0, 8]
 
 
 @FUZZ
-@given(beams=st.integers(0, 400), start=NUMBERS, step=NUMBERS,
-       ranges=st.one_of(st.floats(min_value=0, allow_infinity=True), st.just(np.nan)),
-       noise=st.integers(0, 2**32 - 1), pose=st.lists(st.one_of(st.floats(-20, 20), NUMBERS), min_size=3, max_size=3))
+@given(
+    beams=st.integers(0, 400),
+    start=NUMBERS,
+    step=NUMBERS,
+    ranges=st.one_of(st.floats(min_value=0, allow_infinity=True), st.just(np.nan)),
+    noise=st.integers(0, 2**32 - 1),
+    pose=st.lists(st.one_of(st.floats(-20, 20), NUMBERS), min_size=3, max_size=3),
+)
 def test_detector_on_any_scan(beams, start, step, ranges, noise, pose):
     """Any beam count, angles, pose, and ranges as a LaserScan gives them (>= 0, inf for no
     return, NaN for a bad one): detections with finite positions, none for a faulty scan."""
@@ -135,10 +173,13 @@ def test_detector_on_any_scan(beams, start, step, ranges, noise, pose):
         assert np.isfinite(d.position).all() and math.isfinite(d.width)
 
 
-
 @FUZZ
-@given(raw=st.one_of(NUMBER_TEXT, st.text(st.characters(exclude_characters="\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"),
-                                         max_size=20)), kind=st.sampled_from([float, int, bool, tuple]))
+@given(
+    raw=st.one_of(
+        NUMBER_TEXT, st.text(st.characters(exclude_characters="\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"), max_size=20)
+    ),
+    kind=st.sampled_from([float, int, bool, tuple]),
+)
 def test_set_overrides(raw, kind):
     try:
         value = coerce_value("k", raw, kind)

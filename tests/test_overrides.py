@@ -25,7 +25,11 @@ class _Config:
 def test_overrides_take_the_field_types():
     known = {"a": int, "b": bool, "c": tuple, "d": float}
     assert parse_overrides(["a=3", "b=false", "c=1,2.5", "d=0.5"], known, "KEY=VALUE") == {
-        "a": 3, "b": False, "c": (1.0, 2.5), "d": 0.5}
+        "a": 3,
+        "b": False,
+        "c": (1.0, 2.5),
+        "d": 0.5,
+    }
 
 
 def test_bad_overrides_name_the_item_and_what_was_expected():
@@ -40,12 +44,18 @@ def test_bad_overrides_name_the_item_and_what_was_expected():
 
 
 def test_settable_fields_are_the_scalar_and_tuple_ones_with_their_types():
-    assert settable_fields(_Config, "cfg.") == {"cfg.rate": float, "cfg.count": int, "cfg.on": bool,
-                                                "cfg.name": str, "cfg.scales": tuple}
+    assert settable_fields(_Config, "cfg.") == {
+        "cfg.rate": float,
+        "cfg.count": int,
+        "cfg.on": bool,
+        "cfg.name": str,
+        "cfg.scales": tuple,
+    }
 
 
-@pytest.mark.parametrize("raw, kind", [("nan", float), ("inf", float), ("-inf", float), ("1,nan", tuple),
-                                       ("inf,1", tuple)])
+@pytest.mark.parametrize(
+    "raw, kind", [("nan", float), ("inf", float), ("-inf", float), ("1,nan", tuple), ("inf,1", tuple)]
+)
 def test_non_finite_numbers_are_refused(raw, kind):
     with pytest.raises(GroupnavError, match=rf"--set k={raw}: expected .* \(not nan or inf\)"):
         coerce_value("k", raw, kind)

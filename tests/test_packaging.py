@@ -47,8 +47,23 @@ def wheel(tmp_path_factory) -> Path:
     for name in ("pyproject.toml", "README.md", "LICENSE"):
         shutil.copy2(ROOT / name, source / name)
     shutil.copytree(ROOT / "src", source / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                    "-w", str(tmp / "dist"), str(source)], check=True, capture_output=True, text=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp / "dist"),
+            str(source),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     (path,) = (tmp / "dist").glob("groupnav-*.whl")
     return path
 
@@ -62,8 +77,9 @@ def test_wheel_ships_the_license_types_recipes_and_models(wheel):
     recipes = {p for p in data if p.parent.name == "configs"}
     assert {p.stem for p in recipes} == set(recipe_names()) and len(recipes) >= 5
     assert any(p.suffix == ".pt" for p in data) and any(p.suffix == ".npz" for p in data)
-    missing = [str(p.relative_to(PACKAGE.parent)) for p in data
-               if p.relative_to(PACKAGE.parent).as_posix() not in names]
+    missing = [
+        str(p.relative_to(PACKAGE.parent)) for p in data if p.relative_to(PACKAGE.parent).as_posix() not in names
+    ]
     assert not missing, f"not in the wheel: {missing}"
 
     meta = zipfile.ZipFile(wheel).read(f"{dist_info}/METADATA").decode()
@@ -77,20 +93,47 @@ def test_the_installed_wheel_runs_the_demo_without_the_checkout(wheel, tmp_path)
     """Installed on its own (the dependencies are this interpreter's), run from a folder with
     no sources: the shipped weights, group model and scenarios come from the wheel."""
     site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
-                   check=True, capture_output=True, text=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     scenario = tmp_path / "tiny.toml"
-    scenario.write_text('name = "tiny"\nduration = 2.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
-                        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
-                        '[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n')
+    scenario.write_text(
+        'name = "tiny"\nduration = 2.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
+        "[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n"
+        "[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n"
+    )
     env = {**os.environ, "PYTHONPATH": str(site)}
-    run = subprocess.run([str(site / "bin" / "groupnav"), "demo", "--scenario", str(scenario), "--planners",
-                          "group-navigan", "--out", "demo", "--json"],
-                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [
+            str(site / "bin" / "groupnav"),
+            "demo",
+            "--scenario",
+            str(scenario),
+            "--planners",
+            "group-navigan",
+            "--out",
+            "demo",
+            "--json",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     assert set(json.loads(run.stdout)["metrics"]) == {"group-navigan"}
-    where = subprocess.run([sys.executable, "-c", "import groupnav; print(groupnav.__file__)"],
-                           cwd=tmp_path, env=env, capture_output=True, text=True, check=True).stdout
+    where = subprocess.run(
+        [sys.executable, "-c", "import groupnav; print(groupnav.__file__)"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert Path(where.strip()).is_relative_to(site)
 
 
@@ -113,7 +156,9 @@ def _declared() -> dict[str, set[str]]:
     """Distribution names by where pyproject.toml declares them: "" (always) or the extra."""
     project = PYPROJECT["project"]
     groups = {"": project["dependencies"], **project["optional-dependencies"]}
-    return {extra: {_normalise(re.match(r"[A-Za-z0-9._-]+", r).group()) for r in reqs} for extra, reqs in groups.items()}
+    return {
+        extra: {_normalise(re.match(r"[A-Za-z0-9._-]+", r).group()) for r in reqs} for extra, reqs in groups.items()
+    }
 
 
 def _imports() -> dict[str, set[str | None]]:
@@ -126,8 +171,12 @@ def _imports() -> dict[str, set[str | None]]:
                 pairs = [(alias.name, None) for alias in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 pairs = [(node.module, None)]
-            elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "require" and len(node.args) == 2
-                  and all(isinstance(a, ast.Constant) for a in node.args)):
+            elif (
+                isinstance(node, ast.Call)
+                and getattr(node.func, "id", None) == "require"
+                and len(node.args) == 2
+                and all(isinstance(a, ast.Constant) for a in node.args)
+            ):
                 pairs = [(node.args[0].value, node.args[1].value)]
             else:
                 continue
@@ -149,13 +198,28 @@ def test_every_third_party_import_is_declared():
         names = {_normalise(d) for d in installed.get(module, [IMPORT_NAMES.get(module, module)])}
         assert names & anywhere, f"{module} is imported in src/ but no dependency or extra declares {names}"
         for extra in extras - {None}:
-            assert names & declared[extra], f"require({module!r}, {extra!r}): the extra [{extra}] does not declare {names}"
+            assert names & declared[extra], (
+                f"require({module!r}, {extra!r}): the extra [{extra}] does not declare {names}"
+            )
 
 
 @pytest.mark.skipif(util.find_spec("vermin") is None, reason="vermin is not installed (pip install vermin, dev extra)")
 def test_code_and_tests_run_on_python_310():
     """vermin's minimum version of every file, the tomli fallback (``if sys.version_info``) understood."""
-    run = subprocess.run([sys.executable, "-c", "import sys, vermin; sys.exit(vermin.main())", "--no-tips",
-                          "--eval-annotations", "--violations", "-t=3.10-", str(PACKAGE), str(ROOT / "tests")],
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, vermin; sys.exit(vermin.main())",
+            "--no-tips",
+            "--eval-annotations",
+            "--violations",
+            "-t=3.10-",
+            str(PACKAGE),
+            str(ROOT / "tests"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stdout + run.stderr

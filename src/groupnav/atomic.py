@@ -83,6 +83,7 @@ def safe_name(name: str, what: str) -> str:
     """``name``, or an error naming ``what`` it is when it is no safe file name part
     (:func:`is_safe_name`): nothing named by the user may be written outside the folder given."""
     if not is_safe_name(name):
-        raise GroupnavError(f"{what} {name!r} cannot name an output file: use letters, digits, '-', '_' or '.' "
-                            "with no path separator")
+        raise GroupnavError(
+            f"{what} {name!r} cannot name an output file: use letters, digits, '-', '_' or '.' with no path separator"
+        )
     return name

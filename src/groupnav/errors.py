@@ -29,8 +29,14 @@ def range_problem(value: float, low: float | None = None, high: float | None = N
     return "" if math.isfinite(value) else "finite"
 
 
-def check_ranges(config: object, section: str, positive: tuple[str, ...] = (), non_negative: tuple[str, ...] = (),
-                 finite: tuple[str, ...] = (), at_most: Mapping[str, float] | None = None) -> None:
+def check_ranges(
+    config: object,
+    section: str,
+    positive: tuple[str, ...] = (),
+    non_negative: tuple[str, ...] = (),
+    finite: tuple[str, ...] = (),
+    at_most: Mapping[str, float] | None = None,
+) -> None:
     """Refuse a config (a dataclass) with a field outside its range, naming it as ``--set``
     does (``section.field``): ``positive`` fields > 0, ``non_negative`` >= 0, ``finite`` of
     either sign, each also at most ``at_most[field]`` where given. NaN and infinities fail

@@ -11,8 +11,8 @@ only when torch itself runs on one thread, numpy's otherwise.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Iterator
 
 import numpy as np
 import torch

@@ -24,10 +24,12 @@ def warm_up() -> None:
     mask, goals = np.ones((1, 4), bool), obs[:, :, -1] + 1
     scene_same_group(obs[0])
     one = np.zeros(1, np.int64)
-    planning_kernels.timed_block_counts(one, np.zeros(1, np.uint8), one, np.zeros(1), np.ones(1), np.ones(1, bool),
-                                        one.copy())
+    planning_kernels.timed_block_counts(
+        one, np.zeros(1, np.uint8), one, np.zeros(1), np.ones(1), np.ones(1, bool), one.copy()
+    )
     SpaceTimePlanner(PriorMap(np.zeros((0, 2, 2))), 0.3, SpaceTimeConfig(horizon=0.5)).search(
-        np.zeros(2), np.ones(2), rng.normal(size=(2, 2)), rng.normal(size=(2, 2)))
+        np.zeros(2), np.ones(2), rng.normal(size=(2, 2)), rng.normal(size=(2, 2))
+    )
     for model in ("sgan-p", "group-navigan", "navigan"):
         torch.manual_seed(0)
         predictor = GeneratorPredictor(model, build_networks(model_config(model))[0], fast=True)

@@ -3,8 +3,14 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from groupnav.eval.navigation import (EpisodeTrace, episode_metrics, group_spaces, hull_distance, mean_ci95,
-                                      window_disturbance)
+from groupnav.eval.navigation import (
+    EpisodeTrace,
+    episode_metrics,
+    group_spaces,
+    hull_distance,
+    mean_ci95,
+    window_disturbance,
+)
 
 
 def straight_robot(steps=101, speed=0.1):
@@ -15,8 +21,12 @@ def straight_robot(steps=101, speed=0.1):
 def trace(ped_xy, groups=None, counterfactual=None, goal=(10.0, 0.0)):
     n = ped_xy.shape[1]
     return EpisodeTrace(
-        dt=0.1, robot_xy=straight_robot(), robot_radius=0.3, goal=np.array(goal),
-        ped_xy=ped_xy, ped_radius=np.full(n, 0.25),
+        dt=0.1,
+        robot_xy=straight_robot(),
+        robot_radius=0.3,
+        goal=np.array(goal),
+        ped_xy=ped_xy,
+        ped_radius=np.full(n, 0.25),
         ped_group=np.full(n, -1) if groups is None else np.asarray(groups),
         counterfactual_ped_xy=counterfactual,
     )
@@ -120,12 +130,19 @@ def _respawning_group_trace(copies: int, steps_each: int, size: int = 3, seed: i
         offsets = rng.normal(0.0, 0.6, (size, 2))
         span = slice(start, min(start + steps_each + steps_each // 3, steps))
         length = span.stop - span.start
-        ped[span, c * size:(c + 1) * size] = centre[np.minimum(np.arange(length), steps_each - 1), None] + offsets
+        ped[span, c * size : (c + 1) * size] = centre[np.minimum(np.arange(length), steps_each - 1), None] + offsets
     ped[:, -1] = [3.0, 1.0]
     robot = np.stack([np.linspace(0, 20, steps), 5 + np.sin(np.arange(steps) / 11.0)], axis=1)
     group = np.concatenate([np.full(copies * size, 4), [-1]])
-    return EpisodeTrace(dt=0.1, robot_xy=robot, robot_radius=0.3, goal=np.array([20.0, 5.0]), ped_xy=ped,
-                        ped_radius=rng.uniform(0.25, 0.3, n), ped_group=group)
+    return EpisodeTrace(
+        dt=0.1,
+        robot_xy=robot,
+        robot_radius=0.3,
+        goal=np.array([20.0, 5.0]),
+        ped_xy=ped,
+        ped_radius=rng.uniform(0.25, 0.3, n),
+        ped_group=group,
+    )
 
 
 def _inside_of_all_members(trace: EpisodeTrace) -> np.ndarray:

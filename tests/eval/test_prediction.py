@@ -1,7 +1,14 @@
 import numpy as np
 import pytest
 
-from groupnav.eval.prediction import KDE_LOG_DENSITY_FLOOR, ErrorSums, average_over_splits, error_sums, kde_log_density, kde_nll_sum
+from groupnav.eval.prediction import (
+    KDE_LOG_DENSITY_FLOOR,
+    ErrorSums,
+    average_over_splits,
+    error_sums,
+    kde_log_density,
+    kde_nll_sum,
+)
 
 
 def test_scene_min_and_per_ped_differ_on_hand_made_case():
@@ -77,8 +84,11 @@ def test_group_pooling_predictors_get_flags_at_each_files_real_step(tmp_path, mo
     steps, seen = [], []
     real = neural.same_group_flags
     models = []
-    monkeypatch.setattr(neural, "same_group_flags",
-                        lambda obs, mask, dt=None, model=None: steps.append(dt) or models.append(model) or real(obs, mask, dt, model))
+    monkeypatch.setattr(
+        neural,
+        "same_group_flags",
+        lambda obs, mask, dt=None, model=None: steps.append(dt) or models.append(model) or real(obs, mask, dt, model),
+    )
 
     class Recorder:
         name, stochastic, uses_groups = "recorder", False, True
@@ -117,7 +127,7 @@ def test_kde_log_density_analytic_cross():
     a = 0.3
     samples = np.array([[a, 0.0], [-a, 0.0], [0.0, a], [0.0, -a]])
     h2 = 4 ** (-1 / 3) * 2 * a**2 / 3
-    expected = -a**2 / (2 * h2) - np.log(2 * np.pi * h2)
+    expected = -(a**2) / (2 * h2) - np.log(2 * np.pi * h2)
     assert abs(kde_log_density(samples, np.zeros(2), variance_floor=0.0) - expected) < 1e-12
 
 
@@ -137,8 +147,8 @@ def test_kde_nll_at_the_truth_and_far_away():
 
 def test_kde_is_summed_over_chunks_for_stochastic_predictors_only(tmp_path):
     from groupnav.data.windows import WindowConfig, load_windows
-    from groupnav.predict.evaluate import evaluate_predictor
     from groupnav.predict.baselines import ConstantVelocityPredictor, NoisyHeadingCVPredictor
+    from groupnav.predict.evaluate import evaluate_predictor
 
     lines = [f"{10 * f} {p} {0.4 * f + 0.1 * p * f / 10} {0.7 * p}" for f in range(30) for p in (1, 2, 3)]
     path = tmp_path / "scene.txt"
@@ -146,7 +156,8 @@ def test_kde_is_summed_over_chunks_for_stochastic_predictors_only(tmp_path):
     windows = load_windows([path], WindowConfig(obs_len=4, pred_len=4))
     assert evaluate_predictor(ConstantVelocityPredictor(), windows, 20, kde=True).kde_nll() is None
     for chunk in (256, 1):  # one chunk or one window at a time: every pedestrian counted once
-        sums = evaluate_predictor(NoisyHeadingCVPredictor(), windows, 20, rng=np.random.default_rng(0), kde=True,
-                                  chunk_windows=chunk)
+        sums = evaluate_predictor(
+            NoisyHeadingCVPredictor(), windows, 20, rng=np.random.default_rng(0), kde=True, chunk_windows=chunk
+        )
         assert sums.kde_peds == sums.peds == windows.mask.sum() and np.isfinite(sums.kde_nll())
     assert evaluate_predictor(NoisyHeadingCVPredictor(), windows, 20, rng=np.random.default_rng(0)).kde_nll() is None

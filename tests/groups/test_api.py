@@ -10,11 +10,14 @@ t = np.arange(T) * 0.4
 
 def scene():
     walk = lambda start, v: np.asarray(start, float) + t[:, None] * np.asarray(v, float)
-    return np.stack([
-        walk([0, 0], [1.2, 0]), walk([0, 0.7], [1.2, 0]),  # a pair side by side
-        walk([10, -3], [0, 1.2]),  # loner crossing far away
-        walk([-10, 10], [-1.0, 0.2]),  # loner
-    ])
+    return np.stack(
+        [
+            walk([0, 0], [1.2, 0]),
+            walk([0, 0.7], [1.2, 0]),  # a pair side by side
+            walk([10, -3], [0, 1.2]),  # loner crossing far away
+            walk([-10, 10], [-1.0, 0.2]),  # loner
+        ]
+    )
 
 
 def test_probabilities_shape_symmetry_and_groups():
@@ -47,7 +50,9 @@ def test_groups_from_proba_is_transitive():
     p[1, 2] = p[2, 1] = 0.6
     np.testing.assert_array_equal(groups_from_proba(p), [0, 0, 0, 1])
     np.testing.assert_array_equal(groups_from_proba(p, threshold=0.7), [0, 0, 1, 2])
-    np.testing.assert_array_equal(same_group_matrix(np.array([0, 0, 1, -1])), [[0, 1, 0, 0], [1, 0, 0, 0], [0] * 4, [0] * 4])
+    np.testing.assert_array_equal(
+        same_group_matrix(np.array([0, 0, 1, -1])), [[0, 1, 0, 0], [1, 0, 0, 0], [0] * 4, [0] * 4]
+    )
 
 
 def test_group_ids_stable_over_time():

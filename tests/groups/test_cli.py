@@ -12,8 +12,22 @@ def test_stats_and_spencer_eval_json(synthetic_groups_dir: Path, capsys):
     stats = json.loads(capsys.readouterr().out)
     assert set(stats) == set(SEQUENCES)
     assert abs(stats["eth"]["labelled_fraction"] - 6 / 9) < 1e-9
-    assert main(["groups", "eval", "--protocol", "loso", "--model", "spencer", "--json",
-                 "--data-dir", str(synthetic_groups_dir)]) == 0
+    assert (
+        main(
+            [
+                "groups",
+                "eval",
+                "--protocol",
+                "loso",
+                "--model",
+                "spencer",
+                "--json",
+                "--data-dir",
+                str(synthetic_groups_dir),
+            ]
+        )
+        == 0
+    )
     result = json.loads(capsys.readouterr().out)
     assert result["protocol"] == "loso" and set(result["sequences"]) == set(SEQUENCES)
     for key in ("pair_frame", "window_pairwise", "group_mitre", "correctness_1", "correctness_2_3"):

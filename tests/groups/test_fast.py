@@ -65,4 +65,3 @@ def test_connected_is_same_component(n):
     adj = (adj | adj.T) & ~np.eye(n, dtype=bool)
     p = np.where(adj, 0.9, 0.0)
     np.testing.assert_array_equal(connected(adj), same_group_matrix(groups_from_proba(p)).astype(bool))
-

@@ -1,7 +1,13 @@
 import numpy as np
 import pytest
 
-from groupnav.groups.features import FEATURE_NAMES, FeatureConfig, agent_velocities, pair_features, windows_pair_features
+from groupnav.groups.features import (
+    FEATURE_NAMES,
+    FeatureConfig,
+    agent_velocities,
+    pair_features,
+    windows_pair_features,
+)
 
 T = 8
 DT = 0.4
@@ -24,7 +30,14 @@ def test_side_by_side():
     f = features(walk([0, 0], [1.2, 0]), walk([0, 0.8], [1.2, 0]))
     assert f[F["distance"]] == pytest.approx(0.8)
     assert f[F["distance_mean"]] == pytest.approx(0.8)
-    for name in ("speed_diff", "heading_diff", "distance_trend", "velocity_diff_mean", "heading_diff_mean", "distance_std"):
+    for name in (
+        "speed_diff",
+        "heading_diff",
+        "distance_trend",
+        "velocity_diff_mean",
+        "heading_diff_mean",
+        "distance_std",
+    ):
         assert f[F[name]] == pytest.approx(0.0, abs=1e-9)
     s0 = FeatureConfig().heading_speed
     assert f[F["velocity_corr"]] == pytest.approx(1.2**2 / np.sqrt(1.2**4 + s0**4))

@@ -5,7 +5,7 @@ import pytest
 
 from groupnav.core import jit
 from groupnav.groups import kernels
-from groupnav.groups.features import FeatureConfig, N_FEATURES, agent_velocities, time_major_features
+from groupnav.groups.features import N_FEATURES, FeatureConfig, agent_velocities, time_major_features
 
 pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason="numba not installed (pip install groupnav[fast])")
 

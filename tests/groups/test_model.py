@@ -30,7 +30,9 @@ def test_numpy_decision_is_the_kernel_expansion():
     # The numpy decision function is the RBF kernel expansion over the stored support vectors
     # (evaluated in float32, hence the tolerance).
     k = np.exp(-model.gamma * ((z[:, None, :] - model.support_vectors[None]) ** 2).sum(-1))
-    np.testing.assert_allclose(model.decision_function(xs[0]), k @ model.dual_coef + model.intercept, atol=1e-4)  # float32 kernel
+    np.testing.assert_allclose(
+        model.decision_function(xs[0]), k @ model.dual_coef + model.intercept, atol=1e-4
+    )  # float32 kernel
     p = model.predict_proba(xs[0])
     assert ((p >= 0) & (p <= 1)).all()
     assert np.mean((p >= 0.5) == ys[0]) > 0.8
@@ -74,9 +76,11 @@ def test_load_names_the_file_for_bad_metadata_and_nan_weights(tmp_path: Path):
     good = tmp_path / "good.npz"
     fit_classifier(xs, ys, SMALL).save(good)
     fields = dict(np.load(good, allow_pickle=False))
-    cases = {"meta.npz": dict(fields, meta=np.array("{not json")),
-             "list.npz": dict(fields, meta=np.array("[1, 2]")),
-             "nan.npz": dict(fields, dual_coef=np.full_like(fields["dual_coef"], np.nan))}
+    cases = {
+        "meta.npz": dict(fields, meta=np.array("{not json")),
+        "list.npz": dict(fields, meta=np.array("[1, 2]")),
+        "nan.npz": dict(fields, dual_coef=np.full_like(fields["dual_coef"], np.nan)),
+    }
     messages = {"meta.npz": "metadata is not valid JSON", "list.npz": "must be a JSON object", "nan.npz": "NaN or inf"}
     for name, arrays in cases.items():
         np.savez(tmp_path / name, **arrays)

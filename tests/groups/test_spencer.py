@@ -13,7 +13,10 @@ def test_half_probability_near_1_6_m():
 
 def test_gates_and_slow_heading_zero():
     pi, pj = np.zeros(2), np.array([1.0, 0.0])
-    assert spencer_proba(spencer_features(pi, np.array([1.0, 0]), np.array([3.5, 0]), np.array([1.0, 0]))) == GATED_PROBABILITY
+    assert (
+        spencer_proba(spencer_features(pi, np.array([1.0, 0]), np.array([3.5, 0]), np.array([1.0, 0])))
+        == GATED_PROBABILITY
+    )
     # A slow track gets heading 0, so a partner walking along +y differs by 90° and is gated.
     f = spencer_features(pi, np.array([0.05, 0.05]), pj, np.array([0.0, 0.3]))
     assert f[2] == pytest.approx(np.pi / 2)

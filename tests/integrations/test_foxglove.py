@@ -17,8 +17,8 @@ reader = pytest.importorskip("mcap.reader", reason="needs the foxglove extra: pi
 STEP_TOPICS = ("scan", "tf", "pose", "true_pose", "tracks", "plan", "state")
 TINY = (
     'name = "tiny"\nduration = 1.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
-    '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
-    '[[groups]]\nsize = 2\nstart = [6.0, 4.0]\ngoal = [1.0, 4.0]\n'
+    "[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n"
+    "[[groups]]\nsize = 2\nstart = [6.0, 4.0]\ngoal = [1.0, 4.0]\n"
 )
 
 
@@ -38,9 +38,11 @@ def test_episode_round_trip(tmp_path):
     path = tmp_path / "episode.mcap"
     records = []
     with McapRecorder(path, scenario.segments()) as recorder:
+
         def hook(record):
             records.append(record)
             recorder(record)
+
         run_episode(scenario, 0, NavConfig(planner="oracle-group-navigan", counterfactual=False), on_step=hook)
     summary, messages = read(path)
     steps = len(records)
@@ -48,8 +50,12 @@ def test_episode_round_trip(tmp_path):
     plans = len({id(r.plan) for r in records if r.plan is not None})
     assert counts == {"/map": 1, **{f"/{t}": steps for t in STEP_TOPICS}, "/predictions": plans}
     assert {s.name for s in summary.schemas.values()} == {
-        "foxglove.LaserScan", "foxglove.FrameTransform", "foxglove.PoseInFrame", "foxglove.SceneUpdate",
-        "groupnav.StepState"}
+        "foxglove.LaserScan",
+        "foxglove.FrameTransform",
+        "foxglove.PoseInFrame",
+        "foxglove.SceneUpdate",
+        "groupnav.StepState",
+    }
 
     k = steps - 1  # the last step: tracks and a social plan with groups exist by then
     rec = records[k]
@@ -79,8 +85,20 @@ def test_demo_and_nav_run_record(tmp_path, capsys):
     scenario = tmp_path / "tiny.toml"
     scenario.write_text(TINY)
     demo_file = tmp_path / "demo.mcap"
-    code = main(["demo", "--scenario", str(scenario), "--planners", "direct,cv", "--out", str(tmp_path / "demo"),
-                 "--mcap", str(demo_file), "--json"])
+    code = main(
+        [
+            "demo",
+            "--scenario",
+            str(scenario),
+            "--planners",
+            "direct,cv",
+            "--out",
+            str(tmp_path / "demo"),
+            "--mcap",
+            str(demo_file),
+            "--json",
+        ]
+    )
     assert code == 0 and str(demo_file) in json.loads(capsys.readouterr().out)["files"]
     _, messages = read(demo_file)
     expected = {f"/{p}/{t}" for p in ("direct", "cv") for t in STEP_TOPICS} | {"/map", "/cv/predictions"}
@@ -88,14 +106,39 @@ def test_demo_and_nav_run_record(tmp_path, capsys):
     assert messages["/cv/tf"][0][2]["child_frame_id"] == "cv/base_link"
 
     nav_file = tmp_path / "nav.mcap"
-    code = main(["nav", "run", "--scenario", str(scenario), "--planner", "direct", "--episodes", "2", "--seed", "3",
-                 "--mcap", str(nav_file), "--json"])
+    code = main(
+        [
+            "nav",
+            "run",
+            "--scenario",
+            str(scenario),
+            "--planner",
+            "direct",
+            "--episodes",
+            "2",
+            "--seed",
+            "3",
+            "--mcap",
+            str(nav_file),
+            "--json",
+        ]
+    )
     assert code == 0 and json.loads(capsys.readouterr().out)["mcap"] == {"file": str(nav_file), "seed": 3}
     _, messages = read(nav_file)
     assert len(messages["/state"]) == 10  # one episode of 1 s at 0.1 s
 
-    code = main(["nav", "run", "--scenario", str(scenario), "--planner", "direct", "--mcap",
-                 str(tmp_path / "missing" / "x.mcap")])
+    code = main(
+        [
+            "nav",
+            "run",
+            "--scenario",
+            str(scenario),
+            "--planner",
+            "direct",
+            "--mcap",
+            str(tmp_path / "missing" / "x.mcap"),
+        ]
+    )
     assert code == 2 and "does not exist" in capsys.readouterr().err
 
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from groupnav.cli import main
+from groupnav.core.motion import Command
 from groupnav.errors import GroupnavError
 from groupnav.integrations.rosbag import LASER_SCAN, ODOMETRY, read_map
-from groupnav.core.motion import Command
 from groupnav.sim.scenario import load_scenario
 from groupnav.sim.world import World
 
@@ -36,28 +36,41 @@ def write_bag(path, kind):
     world = World(load_scenario("paper-2groups"), seed=0)
     truth = []
     storage = StoragePlugin.MCAP if kind == "ros2-mcap" else StoragePlugin.SQLITE3
-    with (Writer1(path) if ros1 else Writer2(path, version=9, storage_plugin=storage)) as writer:
+    with Writer1(path) if ros1 else Writer2(path, version=9, storage_plugin=storage) as writer:
         scans = writer.add_connection("/front/scan", LASER_SCAN, typestore=store)
         odom = writer.add_connection("/odom", ODOMETRY, typestore=store)
         for k in range(STEPS):
             scan = world.scan()
             ns = START_NS + round(scan.stamp * 1e9)
 
-            def header(frame):
+            def header(frame, ns=ns, k=k):  # used within this step only
                 stamp = t["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
                 return t["std_msgs/msg/Header"](**({"seq": k} if ros1 else {}), stamp=stamp, frame_id=frame)
 
-            laser = t[LASER_SCAN](header("laser"), float(scan.angles[0]), float(scan.angles[-1]),
-                                  float(scan.angles[1] - scan.angles[0]), 0.0, 0.1, 0.05, scan.range_max,
-                                  scan.ranges.astype(np.float32), np.zeros(0, np.float32))
+            laser = t[LASER_SCAN](
+                header("laser"),
+                float(scan.angles[0]),
+                float(scan.angles[-1]),
+                float(scan.angles[1] - scan.angles[0]),
+                0.0,
+                0.1,
+                0.05,
+                scan.range_max,
+                scan.ranges.astype(np.float32),
+                np.zeros(0, np.float32),
+            )
             x, y, yaw = scan.pose
             vec, quat = t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
-            pose = t["geometry_msgs/msg/Pose"](t["geometry_msgs/msg/Point"](x, y, 0.0),
-                                               quat(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))
+            pose = t["geometry_msgs/msg/Pose"](
+                t["geometry_msgs/msg/Point"](x, y, 0.0), quat(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+            )
             twist = t["geometry_msgs/msg/Twist"](vec(world.robot.v, 0.0, 0.0), vec(0.0, 0.0, world.robot.omega))
-            message = t[ODOMETRY](header("odom"), "base_link",
-                                  t["geometry_msgs/msg/PoseWithCovariance"](pose, np.zeros(36)),
-                                  t["geometry_msgs/msg/TwistWithCovariance"](twist, np.zeros(36)))
+            message = t[ODOMETRY](
+                header("odom"),
+                "base_link",
+                t["geometry_msgs/msg/PoseWithCovariance"](pose, np.zeros(36)),
+                t["geometry_msgs/msg/TwistWithCovariance"](twist, np.zeros(36)),
+            )
             writer.write(odom, ns, serialize(message, ODOMETRY))
             writer.write(scans, ns, serialize(laser, LASER_SCAN))
             truth.append(world.ground_truth())
@@ -70,8 +83,24 @@ def test_replay_finds_the_walkers(tmp_path, capsys, kind):
     bag = tmp_path / ("run.bag" if kind == "ros1" else "run")
     truth = write_bag(bag, kind)
     out = tmp_path / "out"
-    code = main(["replay", str(bag), "--scan-topic", "/front/scan", "--odom-topic", "/odom", "--goal", "19", "5",
-                 "--map", "paper-2groups", "--out", str(out), "--json"])
+    code = main(
+        [
+            "replay",
+            str(bag),
+            "--scan-topic",
+            "/front/scan",
+            "--odom-topic",
+            "/odom",
+            "--goal",
+            "19",
+            "5",
+            "--map",
+            "paper-2groups",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
     summary = json.loads(capsys.readouterr().out)
     assert code == 0 and summary["format"] == kind[:4] and summary["map_segments"] == 4
     assert summary["scans"] == summary["scans_replayed"] == summary["odometry"] == STEPS

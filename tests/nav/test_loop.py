@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from groupnav.cli import main
+from groupnav.core.pose import Pose2D
 from groupnav.errors import GroupnavError
 from groupnav.nav.experiments import SUMMARY_KEYS, run_experiment
-from groupnav.core.pose import Pose2D
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.nav.planners import group_rows, obstacle_points, people_in_robot_frame, planner_local_config
 from groupnav.perception.types import Track
@@ -65,8 +65,8 @@ def test_cli_json_summary(tmp_path, capsys, monkeypatch):
     scenario = tmp_path / "tiny.toml"
     scenario.write_text(
         'name = "tiny"\nduration = 3.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
-        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
-        '[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n'
+        "[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n"
+        "[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n"
     )
     code = main(["nav", "run", "--scenario", str(scenario), "--planner", "direct", "--episodes", "2", "--json"])
     summary = json.loads(capsys.readouterr().out)
@@ -92,12 +92,22 @@ def test_oracle_tracks_are_the_true_histories():
 
     def truth(t, ids, xs):
         n = len(ids)
-        return GroundTruth(t, np.array(ids), np.stack([xs, np.zeros(n)], 1), np.zeros((n, 2)), np.full(n, 0.3),
-                           np.zeros(n, int), np.zeros(3), np.zeros(2), 0.3)
+        return GroundTruth(
+            t,
+            np.array(ids),
+            np.stack([xs, np.zeros(n)], 1),
+            np.zeros((n, 2)),
+            np.full(n, 0.3),
+            np.zeros(n, int),
+            np.zeros(3),
+            np.zeros(2),
+            0.3,
+        )
 
     # walker 7 is present throughout and moves 0.1 m per 0.1 s step; walker 3 appears at step 30
-    records = [truth(0.1 * k, [7] if k < 30 else [3, 7], np.array([0.1 * k] if k < 30 else [5.0, 0.1 * k]))
-               for k in range(32)]
+    records = [
+        truth(0.1 * k, [7] if k < 30 else [3, 7], np.array([0.1 * k] if k < 30 else [5.0, 0.1 * k])) for k in range(32)
+    ]
     by_id = {t.id: t for t in oracle_tracks(records, 0.1)}
     np.testing.assert_allclose(by_id[7].history[:, 0], 3.1 - 0.4 * np.arange(7, -1, -1))
     assert by_id[7].history_valid == 8
@@ -106,8 +116,9 @@ def test_oracle_tracks_are_the_true_histories():
 
 def test_step_hook_sees_every_step_and_the_social_plan():
     seen = []
-    result = run_episode(short(seconds=2.0), 0, NavConfig(planner="oracle-group-navigan", counterfactual=False),
-                         on_step=seen.append)
+    result = run_episode(
+        short(seconds=2.0), 0, NavConfig(planner="oracle-group-navigan", counterfactual=False), on_step=seen.append
+    )
     assert len(seen) == len(result.waypoints) - (1 if result.metrics["success"] else 0)
     planned = [r.plan for r in seen if r.plan is not None and r.plan.source == "predictor"]
     assert planned and planned[-1].scene_paths.shape[0] == planned[-1].same_group.shape[0]
@@ -117,11 +128,24 @@ def test_nav_table_runs_resumes_and_writes_the_report(tmp_path, capsys):
     scenario = tmp_path / "tiny.toml"
     scenario.write_text(
         'name = "tiny"\nduration = 2.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
-        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
-        '[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n'
+        "[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n"
+        "[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n"
     )
-    args = ["nav", "table", "--episodes", "1", "--planners", "direct,cv", "--scenarios", str(scenario),
-            "--out", str(tmp_path / "runs"), "--doc", str(tmp_path / "nav.md"), "--json"]
+    args = [
+        "nav",
+        "table",
+        "--episodes",
+        "1",
+        "--planners",
+        "direct,cv",
+        "--scenarios",
+        str(scenario),
+        "--out",
+        str(tmp_path / "runs"),
+        "--doc",
+        str(tmp_path / "nav.md"),
+        "--json",
+    ]
     assert main(args) == 0
     first = json.loads(capsys.readouterr().out)["results"]["tiny"]
     summary = tmp_path / "runs" / "tiny_cv_summary.json"
@@ -144,10 +168,23 @@ def test_nav_table_reruns_summaries_of_other_code_unless_told(tmp_path, capsys, 
     scenario = tmp_path / "tiny.toml"
     scenario.write_text(
         'name = "tiny"\nduration = 1.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
-        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
+        "[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n"
     )
-    args = ["nav", "table", "--episodes", "1", "--planners", "direct", "--scenarios", str(scenario),
-            "--out", str(tmp_path / "runs"), "--doc", str(tmp_path / "nav.md"), "--json"]
+    args = [
+        "nav",
+        "table",
+        "--episodes",
+        "1",
+        "--planners",
+        "direct",
+        "--scenarios",
+        str(scenario),
+        "--out",
+        str(tmp_path / "runs"),
+        "--doc",
+        str(tmp_path / "nav.md"),
+        "--json",
+    ]
     assert main(args) == 0
     summary = tmp_path / "runs" / "tiny_direct_summary.json"
     old_code = json.loads(summary.read_text())["code"]
@@ -184,7 +221,9 @@ def test_fingerprint_holds_what_differs_from_the_defaults():
 
     assert "spacetime" not in _changed(NavConfig(planner="direct"))
     assert _changed(NavConfig(planner="least-force", spacetime=replace(NavConfig().spacetime, horizon=2.0))) == {
-        "planner": "least-force", "spacetime": {"horizon": 2.0}}
+        "planner": "least-force",
+        "spacetime": {"horizon": 2.0},
+    }
 
 
 def test_fingerprint_holds_the_predictors_weights(tmp_path):
@@ -207,8 +246,8 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     scenario = tmp_path / "tiny.toml"
     scenario.write_text(
         'name = "tiny"\nduration = 1.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
-        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
-        '[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n'
+        "[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n"
+        "[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n"
     )
     base = ["nav", "run", "--scenario", str(scenario), "--episodes", "1", "--json"]
     assert main([*base, "--planner", "cv", "--set", "social.goal_reach=6.4", "--set", "social.num_samples=2"]) == 0
@@ -217,8 +256,11 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
     assert "uses no predictor" in capsys.readouterr().err
     assert main([*base, "--planner", "direct-timed", "--set", "timed.people_horizon=1.0"]) == 0
     capsys.readouterr()
-    for planner, setting in (("direct-timed", "timed.people_speeds=1.0,0.5"), ("least-force", "spacetime.horizon=1.0"),
-                             ("direct-timed", "detector.body_radius=0.19")):
+    for planner, setting in (
+        ("direct-timed", "timed.people_speeds=1.0,0.5"),
+        ("least-force", "spacetime.horizon=1.0"),
+        ("direct-timed", "detector.body_radius=0.19"),
+    ):
         assert main([*base, "--planner", planner, "--set", setting]) == 0
         assert json.loads(capsys.readouterr().out)["failed_episodes"] == 0
     for planner, setting, error in (
@@ -242,20 +284,31 @@ def test_cli_social_overrides_and_their_errors(tmp_path, capsys):
 def test_planners_drive_their_own_local_planner_unless_told():
     assert not any(planner_local_config(p).time_aware is not None for p in ("direct", "group-navigan-paper"))
     # group-navigan and its ablations share one local planner, so they differ in one thing only
-    assert all(planner_local_config(p).time_aware is not None
-               for p in ("direct-timed", "group-navigan", "oracle-group-navigan", "navigan", "sgan", "cv",
-                         "least-force", "oracle-least-force"))
+    assert all(
+        planner_local_config(p).time_aware is not None
+        for p in (
+            "direct-timed",
+            "group-navigan",
+            "oracle-group-navigan",
+            "navigan",
+            "sgan",
+            "cv",
+            "least-force",
+            "oracle-least-force",
+        )
+    )
     scenario = short(seconds=2.0)
     timed = run_episode(scenario, 1, NavConfig(planner="direct-timed")).trace.robot_xy
     plain = run_episode(scenario, 1, NavConfig(planner="direct")).trace.robot_xy
-    told = run_episode(scenario, 1, NavConfig(planner="direct-timed", local=planner_local_config("direct"))).trace.robot_xy
+    told = run_episode(
+        scenario, 1, NavConfig(planner="direct-timed", local=planner_local_config("direct"))
+    ).trace.robot_xy
     assert (told == plain).all() and not (timed == plain).all()
 
 
 def test_least_force_waypoints_come_from_the_space_time_search():
     seen = []
-    result = run_episode(short(seconds=4.0), 2, NavConfig(planner="least-force"),
-                         on_step=lambda r: seen.append(r.plan))
+    result = run_episode(short(seconds=4.0), 2, NavConfig(planner="least-force"), on_step=lambda r: seen.append(r.plan))
     plans = [p for p in seen if p is not None]
     assert len(plans) == len(seen) and {p.source for p in plans} == {"least-force"}
     assert all(p.speed_limit is not None and 0.0 <= p.speed_limit <= 1.0 + 1e-9 for p in plans)
@@ -326,8 +379,11 @@ def test_virtual_obstacles_reach_the_local_planner_when_switched_on():
     from groupnav.planning.social import SocialPlannerConfig
 
     seen = []
-    config = NavConfig(planner="group-navigan", counterfactual=False,
-                       social=SocialPlannerConfig(predicted_obstacles=True, group_space_obstacles=True))
+    config = NavConfig(
+        planner="group-navigan",
+        counterfactual=False,
+        social=SocialPlannerConfig(predicted_obstacles=True, group_space_obstacles=True),
+    )
     run_episode(short("counterflow", seconds=8.0), 0, config, on_step=lambda r: seen.append(r.plan))
     planned = [p for p in seen if p is not None and p.source != "goal"]
     assert planned and all(p.obstacles is not None for p in planned)
@@ -366,8 +422,12 @@ def test_compare_pairs_episodes_by_seed_and_names_bad_lines(tmp_path, capsys):
 
     # beside their summaries (as nav run --out writes them): another scene is refused, other code noted
     runs = {}
-    for name, scenario, code in (("x", "paper-2groups", "c0de"), ("y", "paper-2groups", "c0de"),
-                                 ("z", "paper-6groups", "c0de"), ("w", "paper-2groups", "f00d")):
+    for name, scenario, code in (
+        ("x", "paper-2groups", "c0de"),
+        ("y", "paper-2groups", "c0de"),
+        ("z", "paper-6groups", "c0de"),
+        ("w", "paper-2groups", "f00d"),
+    ):
         runs[name] = write(f"{name}_episodes.jsonl", [record(0, 1), record(1, 2)])
         (tmp_path / f"{name}_summary.json").write_text(json.dumps({"scenario": scenario, "code": code}))
     assert main(["nav", "compare", runs["x"], runs["y"], "--json"]) == 0
@@ -383,14 +443,23 @@ def test_window_disturbance_reads_what_the_robot_does_in_each_window():
     # One walker on the robot's line, walking toward it, and one far off: branches every 2 s
     # see the first pushed aside and the second not moved at all.
     def scenario(y):
-        return Scenario(name="meet", area=(20.0, 30.0), robot=RobotSpec(start=(1.0, 4.0), goal=(19.0, 4.0)),
-                        duration=8.0, on_goal="leave", individuals=(GroupSpec(size=1, start=(12.0, y), goal=(0.5, y)),))
+        return Scenario(
+            name="meet",
+            area=(20.0, 30.0),
+            robot=RobotSpec(start=(1.0, 4.0), goal=(19.0, 4.0)),
+            duration=8.0,
+            on_goal="leave",
+            individuals=(GroupSpec(size=1, start=(12.0, y), goal=(0.5, y)),),
+        )
+
     met = run_episode(scenario(4.0), 0, NavConfig(planner="direct")).metrics
     far = run_episode(scenario(28.0), 0, NavConfig(planner="direct")).metrics
     assert met["disturbance_window"] > 0.02 and met["disturbance"] > 0.02
     assert far["disturbance_window"] < 1e-6
-    assert run_episode(scenario(4.0), 0, NavConfig(planner="direct", disturbance_window=0)
-                       ).metrics["disturbance_window"] is None
+    assert (
+        run_episode(scenario(4.0), 0, NavConfig(planner="direct", disturbance_window=0)).metrics["disturbance_window"]
+        is None
+    )
     with pytest.raises(GroupnavError, match="disturbance_window"):
         run_episode(scenario(4.0), 0, NavConfig(planner="direct", disturbance_window=-1))
 
@@ -399,9 +468,14 @@ def test_counterfactual_replays_the_respawn_hold_step_for_step():
     # A walker looping on a short leg 2 m from the robot's start: the robot holds its respawn
     # until it has driven 4 m away. The walker's first id ends at that respawn, in the episode
     # and in the robot-free counterfactual alike (a ghost one step off would shift it).
-    scenario = Scenario(name="hold", area=(20.0, 8.0), robot=RobotSpec(start=(1.0, 4.0), goal=(19.0, 4.0)),
-                        duration=12.0, respawn_clearance=4.0,
-                        individuals=(GroupSpec(size=1, start=(2.0, 6.0), goal=(2.0, 7.5)),))
+    scenario = Scenario(
+        name="hold",
+        area=(20.0, 8.0),
+        robot=RobotSpec(start=(1.0, 4.0), goal=(19.0, 4.0)),
+        duration=12.0,
+        respawn_clearance=4.0,
+        individuals=(GroupSpec(size=1, start=(2.0, 6.0), goal=(2.0, 7.5)),),
+    )
     trace = run_episode(scenario, 0, NavConfig(planner="direct")).trace
     first_id = np.flatnonzero(np.isfinite(trace.ped_xy[:, 0, 0]))  # column 0: id 0
     replayed = np.flatnonzero(np.isfinite(trace.counterfactual_ped_xy[:, 0, 0]))

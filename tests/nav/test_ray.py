@@ -32,8 +32,9 @@ def test_ray_gives_the_serial_episodes_seed_by_seed(no_ray_address, tmp_path):
     # a planner with a network, so that torch runs in Ray's workers too
     scenario = replace(load_scenario("paper-2groups"), duration=1.5)
     serial = run_experiment(scenario, "group-navigan", 2, seed=3, out=tmp_path / "serial", progress=False)
-    on_ray = run_experiment(scenario, "group-navigan", 2, seed=3, workers=2, backend="ray",
-                            out=tmp_path / "ray", progress=False)
+    on_ray = run_experiment(
+        scenario, "group-navigan", 2, seed=3, workers=2, backend="ray", out=tmp_path / "ray", progress=False
+    )
     assert ray.cluster_resources()["CPU"] == 2  # the local Ray it started has --workers CPUs
     episodes = _episodes(tmp_path / "ray")
     assert [e["seed"] for e in episodes] == [3, 4] and {e["status"] for e in episodes} == {"ok"}
@@ -52,10 +53,23 @@ def test_unreachable_ray_address_is_a_one_line_error(monkeypatch, capsys):
     assert not ray.is_initialized()
     address = f"127.0.0.1:{_closed_port()}"
     monkeypatch.setenv("RAY_ADDRESS", address)
-    code = main(["nav", "run", "--scenario", "paper-2groups", "--planner", "direct", "--episodes", "2",
-                 "--workers", "2", "--backend", "ray"])
+    code = main(
+        [
+            "nav",
+            "run",
+            "--scenario",
+            "paper-2groups",
+            "--planner",
+            "direct",
+            "--episodes",
+            "2",
+            "--workers",
+            "2",
+            "--backend",
+            "ray",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1
     assert f"RAY_ADDRESS={address}: cannot reach a Ray cluster there" in err
     assert not ray.is_initialized()
-

@@ -17,9 +17,11 @@ from groupnav.errors import GroupnavError
 from groupnav.nav.experiments import run_experiment
 from groupnav.sim.scenario import load_scenario, parse_scenario
 
-TINY = ('name = "tiny"\nduration = 2.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
-        '[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n'
-        '[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n')
+TINY = (
+    'name = "tiny"\nduration = 2.0\n[area]\nwidth = 12.0\nheight = 6.0\n'
+    "[robot]\nstart = [1.0, 3.0]\ngoal = [10.0, 3.0]\n"
+    "[[groups]]\nsize = 2\nstart = [8.0, 4.0]\ngoal = [1.0, 4.0]\n"
+)
 
 
 def _tiny(tmp_path: Path) -> Path:
@@ -30,10 +32,13 @@ def _tiny(tmp_path: Path) -> Path:
 
 def _start(argv: list[str]) -> subprocess.Popen:
     """``groupnav ARGV`` in a subprocess, of this tree's sources."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
-                                                        os.environ.get("PYTHONPATH", "")])}
-    return subprocess.Popen([sys.executable, "-m", "groupnav", *argv], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"), os.environ.get("PYTHONPATH", "")]),
+    }
+    return subprocess.Popen(
+        [sys.executable, "-m", "groupnav", *argv], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
 
 
 def _when_lines(proc: subprocess.Popen, path: Path, lines: int) -> None:
@@ -84,8 +89,19 @@ def test_sigkilled_table_resumes_to_the_uninterrupted_report(tmp_path, capsys):
     """`nav table` killed within its second cell, rerun: the same summaries as a sweep never
     interrupted, the first cell reused and the second resumed from its episodes."""
     scenario = _tiny(tmp_path)
-    argv = ["nav", "table", "--episodes", "8", "--planners", "direct,cv", "--scenarios", str(scenario), "--doc", "",
-            "--json"]
+    argv = [
+        "nav",
+        "table",
+        "--episodes",
+        "8",
+        "--planners",
+        "direct,cv",
+        "--scenarios",
+        str(scenario),
+        "--doc",
+        "",
+        "--json",
+    ]
     killed = tmp_path / "killed"
     proc = _start([*argv, "--out", str(killed)])
     _when_lines(proc, killed / "tiny_cv_episodes.jsonl", 2)
@@ -124,8 +140,23 @@ def test_sigterm_stops_the_workers_and_keeps_the_records(tmp_path):
     """SIGTERM to `nav run --workers 2` unwinds like Ctrl-C: exit 143, its joblib workers
     gone, the episodes that ended are on disk for the rerun."""
     jsonl = tmp_path / "out" / "tiny_direct_episodes.jsonl"
-    proc = _start(["nav", "run", "--scenario", str(_tiny(tmp_path)), "--planner", "direct", "--episodes", "40",
-                   "--workers", "2", "--out", str(tmp_path / "out"), "--json"])
+    proc = _start(
+        [
+            "nav",
+            "run",
+            "--scenario",
+            str(_tiny(tmp_path)),
+            "--planner",
+            "direct",
+            "--episodes",
+            "40",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path / "out"),
+            "--json",
+        ]
+    )
     _when_lines(proc, jsonl, 2)
     workers = _descendants(proc.pid)
     assert workers
@@ -167,8 +198,21 @@ def test_resume_skips_seeds_on_disk_and_drops_a_cut_line(tmp_path, monkeypatch, 
 @pytest.mark.parametrize("damage", ["cut", "not-a-summary"])
 def test_nav_table_reports_a_damaged_summary_and_reruns_its_cell(tmp_path, capsys, damage):
     scenario = _tiny(tmp_path)
-    args = ["nav", "table", "--episodes", "1", "--planners", "direct", "--scenarios", str(scenario),
-            "--out", str(tmp_path / "runs"), "--doc", "", "--json"]
+    args = [
+        "nav",
+        "table",
+        "--episodes",
+        "1",
+        "--planners",
+        "direct",
+        "--scenarios",
+        str(scenario),
+        "--out",
+        str(tmp_path / "runs"),
+        "--doc",
+        "",
+        "--json",
+    ]
     assert main(args) == 0
     first = json.loads(capsys.readouterr().out)["results"]
     summary = tmp_path / "runs" / "tiny_direct_summary.json"
@@ -184,8 +228,10 @@ def test_nav_table_reports_a_damaged_summary_and_reruns_its_cell(tmp_path, capsy
 @pytest.mark.parametrize("name", ["../../x", "/tmp/x", "a/b", "..", ""])
 def test_a_scenario_name_cannot_escape_the_output_folder(tmp_path, name):
     with pytest.raises(GroupnavError, match="'name'"):
-        parse_scenario({"name": name, "area": {"width": 10.0, "height": 5.0},
-                        "robot": {"start": [1.0, 2.0], "goal": [9.0, 2.0]}}, "s.toml")
+        parse_scenario(
+            {"name": name, "area": {"width": 10.0, "height": 5.0}, "robot": {"start": [1.0, 2.0], "goal": [9.0, 2.0]}},
+            "s.toml",
+        )
     scenario = replace(load_scenario(_tiny(tmp_path)), name=name)  # built in Python, not read
     with pytest.raises(GroupnavError, match="cannot name an output file"):
         run_experiment(scenario, "direct", 1, out=tmp_path / "out", progress=False)

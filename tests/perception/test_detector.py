@@ -56,9 +56,13 @@ def test_a_body_in_full_view_is_not_flagged():
 
 def test_size_filter_drops_small_and_large_clusters():
     walls = np.concatenate([BOX, [[[6.0, 2.0], [6.0, 6.0]]]])  # a 4 m board not in the prior map
-    scan_board = Scan(0.0, Lidar(LidarConfig()).angles,
-                      Lidar(LidarConfig()).cast(np.array([2.0, 4.0]), 0.0, walls, np.zeros((0, 2)), np.zeros(0)),
-                      np.array([2.0, 4.0, 0.0]), 30.0)
+    scan_board = Scan(
+        0.0,
+        Lidar(LidarConfig()).angles,
+        Lidar(LidarConfig()).cast(np.array([2.0, 4.0]), 0.0, walls, np.zeros((0, 2)), np.zeros(0)),
+        np.array([2.0, 4.0, 0.0]),
+        30.0,
+    )
     assert detect(scan_board, PriorMap(BOX)) == []
     pole = _scan([[10.0, 4.0]], radius=0.01)
     assert detect(pole, PriorMap(BOX)) == []
@@ -102,8 +106,9 @@ def test_leg_pairs_merge_into_one_person():
     people = np.array([[6.0, 3.0], [7.0, 5.5]])
     legs, radii = body_circles(cfg, people, np.array([[0.0, 1.0], [1.0, 0.0]]), np.full(2, 0.27), np.array([0.1, 0.4]))
     lidar = Lidar(cfg)
-    scan = Scan(0.0, lidar.angles, lidar.cast(np.array([2.0, 4.0]), 0.0, BOX, legs, radii), np.array([2.0, 4.0, 0.0]),
-                30.0)
+    scan = Scan(
+        0.0, lidar.angles, lidar.cast(np.array([2.0, 4.0]), 0.0, BOX, legs, radii), np.array([2.0, 4.0, 0.0]), 30.0
+    )
     assert len(detect(scan, PriorMap(BOX))) == 4  # each leg on its own
     merged = detect(scan, PriorMap(BOX), DetectorConfig(merge_radius=0.45))
     got = np.array(sorted(d.position.tolist() for d in merged))
@@ -139,11 +144,18 @@ def _faulty(kind: str) -> Scan:
     return Scan(0.0, angles, ranges, pose, 30.0)
 
 
-@pytest.mark.parametrize("kind, fault", [
-    ("no beams", "0 beam(s)"), ("one beam", "1 beam(s)"), ("increment 0", "angle_increment 0"),
-    ("increment nan", "angle_increment NaN"), ("nan pose", "pose [nan, 4.0, 0.3] is not finite"), ("far pose", "beyond 1e+06 m"),
-    ("ranges mismatch", "ranges for"),
-])
+@pytest.mark.parametrize(
+    "kind, fault",
+    [
+        ("no beams", "0 beam(s)"),
+        ("one beam", "1 beam(s)"),
+        ("increment 0", "angle_increment 0"),
+        ("increment nan", "angle_increment NaN"),
+        ("nan pose", "pose [nan, 4.0, 0.3] is not finite"),
+        ("far pose", "beyond 1e+06 m"),
+        ("ranges mismatch", "ranges for"),
+    ],
+)
 def test_an_unusable_scan_gives_no_detections_and_says_why(kind, fault):
     scan = _faulty(kind)
     assert fault in scan_fault(scan)

@@ -122,8 +122,8 @@ def test_a_passing_walker_is_no_companion():
 def test_histories_are_finite_in_a_crowd_from_the_first_scans():
     # regression: a stamp at a track's birth rounded to just before its first logged sample
     # and interpolated with the NaN before it, which made every prediction of the scene NaN
-    from groupnav.perception.pipeline import Perception
     from groupnav.core.motion import Command
+    from groupnav.perception.pipeline import Perception
     from groupnav.sim.scenario import load_scenario
     from groupnav.sim.world import World
 

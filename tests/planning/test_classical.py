@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from groupnav.core.motion import RobotLimits
 from groupnav.errors import GroupnavError
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.perception.types import PriorMap, Scan, Track
@@ -15,7 +16,6 @@ from groupnav.planning.classical.common import DriveConfig, SceneConfig
 from groupnav.planning.classical.orca import OrcaConfig, agent_halfplanes, solve
 from groupnav.planning.classical.social_force import SocialForceRobotConfig
 from groupnav.sim.lidar import Lidar, LidarConfig
-from groupnav.core.motion import RobotLimits
 from groupnav.sim.robot import Robot
 from groupnav.sim.scenario import load_scenario
 
@@ -59,8 +59,11 @@ def drive(name, goal, start=(0.0, 0.0, 0.0), seconds=20.0, people=((), ()), prio
 
 
 def within_limits(commands, limits=RobotLimits()):
-    return ((commands[:, 0] >= 0) & (commands[:, 0] <= limits.max_speed + 1e-9)
-            & (np.abs(commands[:, 1]) <= limits.max_yaw_rate + 1e-9)).all()
+    return (
+        (commands[:, 0] >= 0)
+        & (commands[:, 0] <= limits.max_speed + 1e-9)
+        & (np.abs(commands[:, 1]) <= limits.max_yaw_rate + 1e-9)
+    ).all()
 
 
 @pytest.mark.parametrize("name", ROBOTS)
@@ -140,8 +143,9 @@ def test_orca_solver_matches_the_reference_library():
 
 def test_full_responsibility_clears_a_head_on_person_alone():
     """With responsibility 1 the robot's new velocity alone keeps the pair apart over the horizon."""
-    points, normals = agent_halfplanes(np.array([[3.0, 0.05]]), np.array([[2.0, 0.0]]), 0.6, 3.0, DT,
-                                       np.array([1.0, 0.0]), 1.0)
+    points, normals = agent_halfplanes(
+        np.array([[3.0, 0.05]]), np.array([[2.0, 0.0]]), 0.6, 3.0, DT, np.array([1.0, 0.0]), 1.0
+    )
     v = solve(points, normals, 0, np.array([1.0, 0.0]), 1.0)
     t = np.linspace(0, 3.0, 301)[:, None]
     gap = np.hypot(*(np.array([3.0, 0.05]) + np.array([-1.0, 0.0]) * t - v * t).T)
@@ -156,13 +160,16 @@ def test_runs_an_episode_through_the_loop(name):
     assert result.trace.robot_xy[-1, 0] > 5.0  # on its way along x
 
 
-@pytest.mark.parametrize("build, message", [
-    (lambda: OrcaConfig(responsibility=1.5), "orca.responsibility is a share of the avoidance, at most 1"),
-    (lambda: OrcaConfig(time_horizon=0.0), "orca.time_horizon must be > 0"),
-    (lambda: SocialForceRobotConfig(tau=-0.5), "social_force.tau must be > 0"),
-    (lambda: SceneConfig(scan_sectors=0), "scene.scan_sectors must be > 0"),
-    (lambda: DriveConfig(min_speed=-0.1), "drive.min_speed must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "build, message",
+    [
+        (lambda: OrcaConfig(responsibility=1.5), "orca.responsibility is a share of the avoidance, at most 1"),
+        (lambda: OrcaConfig(time_horizon=0.0), "orca.time_horizon must be > 0"),
+        (lambda: SocialForceRobotConfig(tau=-0.5), "social_force.tau must be > 0"),
+        (lambda: SceneConfig(scan_sectors=0), "scene.scan_sectors must be > 0"),
+        (lambda: DriveConfig(min_speed=-0.1), "drive.min_speed must be >= 0"),
+    ],
+)
 def test_bad_settings_are_refused_by_name(build, message):
     with pytest.raises(GroupnavError, match=message):
         build()

@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 
 from groupnav.errors import GroupnavError
-from groupnav.planning.local import TIME_AWARE, LocalPlan, LocalPlanner, LocalPlannerConfig, TimeAwareConfig, build_library
+from groupnav.planning.local import (
+    TIME_AWARE,
+    LocalPlan,
+    LocalPlanner,
+    LocalPlannerConfig,
+    TimeAwareConfig,
+    build_library,
+)
 from groupnav.sim.robot import Robot
 
 
@@ -17,8 +24,17 @@ def wall(a, b, spacing=0.05):
     return a + np.linspace(0, 1, n)[:, None] * (b - a)
 
 
-def drive(obstacles, goal, start=(0.0, 0.0, 0.0), seconds=30.0, dt=0.1, moving=None, config=LocalPlannerConfig(),
-          people=None, groups=None):
+def drive(
+    obstacles,
+    goal,
+    start=(0.0, 0.0, 0.0),
+    seconds=30.0,
+    dt=0.1,
+    moving=None,
+    config=LocalPlannerConfig(),
+    people=None,
+    groups=None,
+):
     """Closed loop: world points → robot frame → plan → follow → unicycle. Returns the poses.
     ``people(t)``: (positions, velocities) of walkers, world frame, for time-aware blocking;
     ``groups`` (P, 2) pairs of them in one group."""
@@ -57,7 +73,7 @@ def test_library_shape():
     np.testing.assert_allclose(np.rad2deg(lib.end_direction.max()), 27 + 0.65 * 27 + 0.65**2 * 27, atol=1e-6)
     # The straight path (group 3, middle offsets) touches a cell 1 m ahead on its axis at ~0.55 m.
     cell, _ = lib.cell_index(np.array([[1.0, 0.0]]))
-    straight = np.flatnonzero((np.abs(lib.paths[:, -1, 1]) < 1e-9))[0]
+    straight = np.flatnonzero(np.abs(lib.paths[:, -1, 1]) < 1e-9)[0]
     assert abs(lib.first_contact(int(cell[0]), int(straight)) - 0.55) <= 0.06
     # Path 0 ends 56° to the right: it never comes within 0.45 m of a point 2.5 m to the left.
     left, _ = lib.cell_index(np.array([[1.0, 2.5]]))
@@ -65,8 +81,14 @@ def test_library_shape():
 
 
 def test_avoids_a_static_obstacle():
-    box = np.vstack([wall((2.5, -0.5), (2.5, 0.5)), wall((3.0, -0.5), (3.0, 0.5)),
-                     wall((2.5, -0.5), (3.0, -0.5)), wall((2.5, 0.5), (3.0, 0.5))])
+    box = np.vstack(
+        [
+            wall((2.5, -0.5), (2.5, 0.5)),
+            wall((3.0, -0.5), (3.0, 0.5)),
+            wall((2.5, -0.5), (3.0, -0.5)),
+            wall((2.5, 0.5), (3.0, 0.5)),
+        ]
+    )
     poses = drive(box, goal=(6.0, 0.0))
     assert np.hypot(*(poses[-1, :2] - [6, 0])) < 0.2
     assert min_gap(poses, box) > 0.3 + 0.05  # robot radius plus margin
@@ -81,8 +103,14 @@ def test_passes_a_narrow_gap():
 
 
 def test_stops_in_a_dead_end():
-    pocket = np.vstack([wall((1.5, -1.0), (1.5, 1.0)), wall((-0.5, -1.0), (1.5, -1.0)),
-                        wall((-0.5, 1.0), (1.5, 1.0)), wall((-0.5, -1.0), (-0.5, 1.0))])
+    pocket = np.vstack(
+        [
+            wall((1.5, -1.0), (1.5, 1.0)),
+            wall((-0.5, -1.0), (1.5, -1.0)),
+            wall((-0.5, 1.0), (1.5, 1.0)),
+            wall((-0.5, -1.0), (-0.5, 1.0)),
+        ]
+    )
     poses = drive(pocket, goal=(5.0, 0.0), seconds=15)
     assert min_gap(poses, pocket) > 0.3  # never hits the walls
     assert np.hypot(*(poses[-1, :2] - poses[-20, :2])) < 0.05  # and ends standing still
@@ -121,14 +149,21 @@ def test_speed_limit_caps_the_follower():
 
 # time-aware blocking without our later choices: no stopping cap, no score test, the walkers'
 # 2 s for group space too
-BARE = TimeAwareConfig(people_speeds=(1.0, 0.6, 0.3), people_min_score=0.0, people_min_score_along_deg=0.0,
-                       people_min_score_along_after=0.0, group_space_horizon=2.0)
+BARE = TimeAwareConfig(
+    people_speeds=(1.0, 0.6, 0.3),
+    people_min_score=0.0,
+    people_min_score_along_deg=0.0,
+    people_min_score_along_after=0.0,
+    group_space_horizon=2.0,
+)
 TIMED = LocalPlannerConfig(time_aware=BARE)
 
 
 def timed(**fields) -> LocalPlannerConfig:
     """The bare time-aware planner with some of its fields set."""
     return LocalPlannerConfig(time_aware=replace(BARE, **fields))
+
+
 STRAIGHT = (0.0, 3)  # rotation (deg) and first-segment group of the straight path
 
 
@@ -165,8 +200,14 @@ def test_predicted_people_keep_more_room_from_a_walker_crossing_the_robots_way()
 
     gaps = {}
     for name, config in (("plain", LocalPlannerConfig()), ("timed", TIMED)):
-        poses = drive(np.zeros((0, 2)), goal=(7.0, 0.0), moving=scan, seconds=30, config=config,
-                      people=people if config.time_aware else None)
+        poses = drive(
+            np.zeros((0, 2)),
+            goal=(7.0, 0.0),
+            moving=scan,
+            seconds=30,
+            config=config,
+            people=people if config.time_aware else None,
+        )
         assert np.hypot(*(poses[-1, :2] - [7, 0])) < 0.2
         times = np.arange(len(poses)) * 0.1
         gaps[name] = min(np.hypot(*(people(t)[0][0] - p[:2])) for t, p in zip(times, poses))
@@ -199,8 +240,15 @@ def test_clearance_fallback_steps_out_of_the_way_of_a_group_walking_at_the_robot
     def scan(t):
         return np.vstack([body(p) for p in people(t)[0]])
 
-    poses = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=20, config=TIME_AWARE, people=people,
-                  groups=np.array([[0, 1], [1, 2], [0, 2]]))
+    poses = drive(
+        np.zeros((0, 2)),
+        goal=(8.0, 0.0),
+        moving=scan,
+        seconds=20,
+        config=TIME_AWARE,
+        people=people,
+        groups=np.array([[0, 1], [1, 2], [0, 2]]),
+    )
     assert np.hypot(*(poses[-1, :2] - [8, 0])) < 0.2
     times = np.arange(len(poses)) * 0.1
     assert min(np.hypot(*(people(t)[0] - p[:2]).T).min() for t, p in zip(times, poses)) > 0.7
@@ -221,8 +269,15 @@ def test_group_space_keeps_the_robot_from_passing_between_two_walking_together(h
 
     between = {}
     for group_space in (False, True):  # without the pair, no group space
-        poses = drive(np.zeros((0, 2)), goal=(9.0, 0.0), moving=scan, seconds=30, config=TIMED_TURNS, people=people,
-                      groups=np.array([[0, 1]]) if group_space else None)
+        poses = drive(
+            np.zeros((0, 2)),
+            goal=(9.0, 0.0),
+            moving=scan,
+            seconds=30,
+            config=TIMED_TURNS,
+            people=people,
+            groups=np.array([[0, 1]]) if group_space else None,
+        )
         assert np.hypot(*(poses[-1, :2] - [9, 0])) < 0.2
         times = np.arange(len(poses)) * 0.1
         walkers_x = np.array([people(t)[0][0, 0] for t in times])
@@ -245,8 +300,10 @@ def test_group_space_leaves_out_pairs_further_apart_than_the_max_gap():
     for half, walled in ((1.0, True), (1.5, False)):
         pos = np.array([[2.0, half], [2.0, -half]])
         scan = np.vstack([body(p) for p in pos])
-        plans = [LocalPlanner(TIMED_TURNS).plan(scan, goal, (pos, np.zeros((2, 2))), pairs)
-                 for pairs in (np.array([[0, 1]]), None)]
+        plans = [
+            LocalPlanner(TIMED_TURNS).plan(scan, goal, (pos, np.zeros((2, 2))), pairs)
+            for pairs in (np.array([[0, 1]]), None)
+        ]
         assert ((plans[0].rotation_deg, plans[0].group) != (plans[1].rotation_deg, plans[1].group)) == walled
         assert plans[1].rotation_deg == 0 and plans[1].group == 3  # without group space: between them
 
@@ -281,12 +338,15 @@ def test_stopping_as_a_cap_waits_behind_a_walker_instead_of_turning_ahead_of_him
     assert planner.follow(waited, goal, 0.1).v < 0.8  # slowing to a stop
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("max_speed", -1.0, r"local\.max_speed must be > 0"),
-    ("range", float("nan"), r"local\.range must be > 0, got nan"),
-    ("scales", (1.0, 0.0), "scales must be > 0"),
-    ("min_range", 5.0, "min_range at most range"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("max_speed", -1.0, r"local\.max_speed must be > 0"),
+        ("range", float("nan"), r"local\.range must be > 0, got nan"),
+        ("scales", (1.0, 0.0), "scales must be > 0"),
+        ("min_range", 5.0, "min_range at most range"),
+    ],
+)
 def test_config_out_of_range_is_refused(field, value, message):
     with pytest.raises(GroupnavError, match=message):
         LocalPlannerConfig(**{field: value})
@@ -316,8 +376,15 @@ def test_a_longer_group_space_horizon_steps_aside_from_an_oncoming_group_sooner(
     apart = {}
     for horizon in (2.0, 4.0):
         config = replace(TIMED_TURNS, time_aware=replace(BARE, group_space_horizon=horizon))
-        poses = drive(np.zeros((0, 2)), goal=(12.0, 0.0), moving=scan, seconds=30, config=config, people=people,
-                      groups=np.array([[0, 1]]))
+        poses = drive(
+            np.zeros((0, 2)),
+            goal=(12.0, 0.0),
+            moving=scan,
+            seconds=30,
+            config=config,
+            people=people,
+            groups=np.array([[0, 1]]),
+        )
         assert np.hypot(*(poses[-1, :2] - [12, 0])) < 0.2
         off = int(np.argmax(np.abs(poses[:, 1]) > 0.3))
         apart[horizon] = people(off * 0.1)[0][0, 0] - poses[off, 0]
@@ -343,8 +410,9 @@ def test_the_robot_overtakes_a_slow_walker_only_once_held_back_for_a_while():
     # As above, with people_min_score_along_after = 2 s: at full speed the walker going its
     # way still holds the robot back; after 2 s below people_slow_speed behind him it passes.
     person, velocity, goal = np.array([[1.5, 0.0]]), np.array([[0.4, 0.0]]), np.array([6.0, 0.0])
-    planner = LocalPlanner(timed(people_min_score=0.8, people_min_score_along_deg=45.0,
-                                 people_min_score_along_after=2.0))
+    planner = LocalPlanner(
+        timed(people_min_score=0.8, people_min_score_along_deg=45.0, people_min_score_along_after=2.0)
+    )
     planner.speed = 1.0
     behind = planner.plan(body(person[0]), goal, (person, velocity))
     assert behind.speed_cap < 1.0 and abs(behind.path[-1, 1]) < 0.1
@@ -375,7 +443,14 @@ def test_time_aware_blocking_is_the_same_with_and_without_the_compiled_kernel(mo
     poses = {}
     for compiled in (True, False):
         monkeypatch.setattr(jit, "AVAILABLE", compiled)
-        poses[compiled] = drive(np.zeros((0, 2)), goal=(8.0, 0.0), moving=scan, seconds=12, config=config,
-                                people=people, groups=np.array([[0, 1], [1, 2], [3, 4]]))
+        poses[compiled] = drive(
+            np.zeros((0, 2)),
+            goal=(8.0, 0.0),
+            moving=scan,
+            seconds=12,
+            config=config,
+            people=people,
+            groups=np.array([[0, 1], [1, 2], [3, 4]]),
+        )
     assert np.hypot(*poses[True][-1, :2]) > 3.0  # it drove through them
     np.testing.assert_array_equal(poses[True], poses[False])

@@ -62,8 +62,9 @@ def test_follows_a_group_walking_toward_the_goal():
     assert wp.position[1] > 0.4  # drawn towards the group's line (y 1.2-1.9), not the goal's (y 0)
     assert wp.position[0] < 3.5 - 0.5  # and kept behind it
     assert 0.8 < wp.speed_limit < 1.6  # the group's pace (0.8 m/s) plus the gap to its slot closing
-    far = SocialPlanner(planner.predictor, SocialPlannerConfig(follow_distance=6.0, follow_min_distance=3.0,
-                                                                follow_time_budget=1.6))
+    far = SocialPlanner(
+        planner.predictor, SocialPlannerConfig(follow_distance=6.0, follow_min_distance=3.0, follow_time_budget=1.6)
+    )
     back = far.plan(0.0, robot_history(speed=0.8), group, np.array([15.0, 0.0]))
     assert back.source == "following" and back.speed_limit < 0.8  # the slot is 6 m back, behind the robot
     assert wp.same_group[0, 1:].all() and wp.same_group[1:, 0].all()  # the robot joined the group
@@ -104,8 +105,9 @@ def test_a_group_too_slow_for_the_deadline_is_not_followed():
 def test_with_a_deadline_the_slot_is_as_far_back_as_it_allows():
     """Between follow_min_distance and follow_distance: with t s left the robot can be
     4 + 0.8 t − 11 m behind the centre and still arrive in time."""
-    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(follow_distance=6.0,
-                                                                             follow_min_distance=3.0))
+    planner = SocialPlanner(
+        ConstantVelocityPredictor(), SocialPlannerConfig(follow_distance=6.0, follow_min_distance=3.0)
+    )
     goal = np.array([11.0, 0.0])
     group = _scene(track(1, (4.0, 0.5), (0.8, 0.0)), track(2, (4.0, 1.2), (0.8, 0.0)))
     together = np.ones((3, 3), bool)
@@ -156,8 +158,9 @@ def test_following_ends_for_a_group_that_will_walk_into_the_slot():
 
 
 def test_virtual_obstacles_where_people_will_be_and_between_group_members():
-    planner = SocialPlanner(ConstantVelocityPredictor(), SocialPlannerConfig(predicted_obstacles=True,
-                                                                             group_space_obstacles=True))
+    planner = SocialPlanner(
+        ConstantVelocityPredictor(), SocialPlannerConfig(predicted_obstacles=True, group_space_obstacles=True)
+    )
     steps = 0.4 * np.arange(1, 9)[:, None]
     now = np.array([[0.0, 0.0], [2.0, -1.0], [10.0, 0.0], [0.9, -0.3], [0.9, 0.3]])
     velocity = np.array([[0.0, 0.0], [-1.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])

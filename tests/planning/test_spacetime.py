@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from groupnav.core.forces import SocialForceParams
 from groupnav.errors import GroupnavError
 from groupnav.perception.types import PriorMap, Track
 from groupnav.planning.spacetime import SpaceTimeConfig, SpaceTimePlanner, robot_force
-from groupnav.core.forces import SocialForceParams
 
 OPEN = PriorMap(np.zeros((0, 2, 2)))
 
@@ -24,8 +24,12 @@ def force_integral(planner, path, people_xy, people_v):
     mid = path[:-1] + 0.5 * c.layer * v
     xy = people_xy[None] + t[:, None, None] * people_v[None]
     radius = np.full(len(people_xy), c.people_radius)
-    return float(robot_force(mid, v, xy, np.broadcast_to(people_v, xy.shape), radius, planner.robot_radius,
-                             c.margin, SocialForceParams()).sum() * c.layer)
+    return float(
+        robot_force(
+            mid, v, xy, np.broadcast_to(people_v, xy.shape), radius, planner.robot_radius, c.margin, SocialForceParams()
+        ).sum()
+        * c.layer
+    )
 
 
 def test_alone_it_heads_straight_for_the_goal_at_top_speed():
@@ -44,7 +48,8 @@ def test_it_lets_a_crossing_walker_pass_instead_of_cutting_in_front():
     found = planner.search(np.zeros(2), goal, people_xy, people_v)
     straight = np.stack([np.linspace(0.0, 3.5, 8), np.zeros(8)], 1)
     assert force_integral(planner, found.path, people_xy, people_v) < 0.5 * force_integral(
-        planner, straight, people_xy, people_v)
+        planner, straight, people_xy, people_v
+    )
     # it keeps the margin from his predicted disc at every layer
     t = np.arange(len(found.path)) * planner.config.layer
     gap = np.linalg.norm(found.path - (people_xy + t[:, None] * people_v), axis=1) - 0.3 - 0.3
@@ -75,8 +80,17 @@ def test_a_nearer_goal_is_reached_within_the_horizon():
     assert found.cost == pytest.approx(planner.config.time_weight * planner.config.layer * (len(found.path) - 1))
 
 
-@pytest.mark.parametrize("bad", [dict(cell=0.0), dict(layer=5.0), dict(cell=0.8), dict(time_weight=-1.0),
-                                 dict(people_radius=-0.3), dict(goal_tolerance=float("nan"))])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(cell=0.0),
+        dict(layer=5.0),
+        dict(cell=0.8),
+        dict(time_weight=-1.0),
+        dict(people_radius=-0.3),
+        dict(goal_tolerance=float("nan")),
+    ],
+)
 def test_bad_settings_are_refused_by_name(bad):
     with pytest.raises(GroupnavError, match="spacetime"):
         SpaceTimeConfig(**bad)
@@ -90,8 +104,12 @@ def test_the_compiled_layer_computes_the_numpy_one():
     rng = np.random.default_rng(3)
     people_xy, people_v = rng.uniform([0, -3], [6, 3], (9, 2)), rng.normal(0, 0.8, (9, 2))
     wall = PriorMap(np.array([[[2.0, 1.0], [4.0, 1.5]]]))
-    plans = [SpaceTimePlanner(wall, 0.3, SpaceTimeConfig(), compiled=flag).search(
-        np.zeros(2), np.array([8.0, 1.0]), people_xy, people_v, time_left=8.76) for flag in (True, False)]
+    plans = [
+        SpaceTimePlanner(wall, 0.3, SpaceTimeConfig(), compiled=flag).search(
+            np.zeros(2), np.array([8.0, 1.0]), people_xy, people_v, time_left=8.76
+        )
+        for flag in (True, False)
+    ]
     assert plans[0].cost == pytest.approx(plans[1].cost, rel=1e-9)
     np.testing.assert_allclose(plans[0].path, plans[1].path)
 

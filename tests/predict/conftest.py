@@ -23,9 +23,14 @@ def scene_rows(rng, frames=120, peds=40, life=20, scale=1.0):
 def tiny_root(tmp_path):
     rng = np.random.default_rng(0)
     root = tmp_path / "data"
-    for folder, name in (("all_data", "biwi_eth.txt"), ("all_data", "other.txt"),
-                         ("train", "other_train.txt"), ("val", "other_val.txt"),
-                         ("train", "biwi_eth_train.txt"), ("val", "biwi_eth_val.txt")):
+    for folder, name in (
+        ("all_data", "biwi_eth.txt"),
+        ("all_data", "other.txt"),
+        ("train", "other_train.txt"),
+        ("val", "other_val.txt"),
+        ("train", "biwi_eth_train.txt"),
+        ("val", "biwi_eth_val.txt"),
+    ):
         (root / "eth_ucy" / folder).mkdir(parents=True, exist_ok=True)
         (root / "eth_ucy" / folder / name).write_text(scene_rows(rng))
     return root

@@ -25,7 +25,9 @@ def test_mirror_keeps_geometry_and_moves_goals_with_the_window():
     goals = traj[:, :, -1]
     out, out_goals = augment_windows(traj, mask, 8, goals, np.random.default_rng(1), mirror=True)
     np.testing.assert_allclose(_pair_distances(out), _pair_distances(traj), atol=1e-9)
-    np.testing.assert_allclose(np.linalg.norm(np.diff(out, axis=2), axis=-1), np.linalg.norm(np.diff(traj, axis=2), axis=-1))
+    np.testing.assert_allclose(
+        np.linalg.norm(np.diff(out, axis=2), axis=-1), np.linalg.norm(np.diff(traj, axis=2), axis=-1)
+    )
     np.testing.assert_allclose(out_goals, out[:, :, -1], atol=1e-9)  # the goal is still the final position
     signs = np.sign(np.diff(out, axis=2)[:, 0, 0] / np.diff(traj, axis=2)[:, 0, 0])  # (W, 2)
     assert set(map(tuple, signs)) > {(1.0, 1.0)}  # some windows flipped, per window
@@ -37,7 +39,9 @@ def test_scaling_scales_displacements_about_the_centre():
     out, _ = augment_windows(traj, mask, 8, None, np.random.default_rng(2), scale=(0.5, 2.0))
     ratio = np.linalg.norm(np.diff(out, axis=2), axis=-1) / np.linalg.norm(np.diff(traj, axis=2), axis=-1)
     per_window = ratio.reshape(len(traj), -1)
-    np.testing.assert_allclose(per_window, np.broadcast_to(per_window[:, :1], per_window.shape), rtol=1e-9)  # one factor per window
+    np.testing.assert_allclose(
+        per_window, np.broadcast_to(per_window[:, :1], per_window.shape), rtol=1e-9
+    )  # one factor per window
     assert 0.5 <= per_window.min() and per_window.max() <= 2.0 and np.ptp(per_window[:, 0]) > 0.1
     last = lambda x: (x[:, :, 7] * mask[..., None]).sum(1) / mask.sum(1)[:, None]
     np.testing.assert_allclose(last(out), last(traj), atol=1e-9)  # the centre stays put
@@ -69,9 +73,23 @@ def test_recipe_config_errors():
 def test_original_recipe_trains_and_resumes_exactly(tiny_root, tmp_path):
     import torch
 
-    recipe = dict(model="group-navigan", split="eth", batch_size=8, eval_every=10, best_k=4, val_samples=4, threads=1,
-                  overrides=["train_goal=random-step", "train_horizon_min=2", "train_horizon_max=4",
-                             "mirror_flip=true", "scale_min=0.8", "scale_max=1.25"])
+    recipe = dict(
+        model="group-navigan",
+        split="eth",
+        batch_size=8,
+        eval_every=10,
+        best_k=4,
+        val_samples=4,
+        threads=1,
+        overrides=[
+            "train_goal=random-step",
+            "train_horizon_min=2",
+            "train_horizon_max=4",
+            "mirror_flip=true",
+            "scale_min=0.8",
+            "scale_max=1.25",
+        ],
+    )
     full = train(load_train_config(epochs=4, **recipe), tmp_path / "full", data_dir=tiny_root, progress=False)
     assert full["status"] == "finished" and np.isfinite(full["best_val"]["scene_min_ade"])
     train(load_train_config(epochs=2, **recipe), tmp_path / "part", data_dir=tiny_root, progress=False)

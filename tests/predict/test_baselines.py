@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from groupnav.predict.evaluate import evaluate_predictor
-from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
-from groupnav.predict.registry import build_predictor
 from groupnav.errors import GroupnavError
+from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
+from groupnav.predict.evaluate import evaluate_predictor
+from groupnav.predict.registry import build_predictor
 
 
 def straight_lines(obs_len=8, pred_len=8):
@@ -39,7 +39,9 @@ def test_cv_s_is_seeded_and_keeps_speed():
     b = model.predict(obs, mask, 8, 20, rng=np.random.default_rng(3))
     np.testing.assert_array_equal(a, b)
     step = np.linalg.norm(a[:, 0, :, 1] - a[:, 0, :, 0], axis=-1)
-    np.testing.assert_allclose(step, np.broadcast_to(np.linalg.norm([[0.4, 0.1], [-0.2, 0.3], [0, 0]], axis=1), step.shape))
+    np.testing.assert_allclose(
+        step, np.broadcast_to(np.linalg.norm([[0.4, 0.1], [-0.2, 0.3], [0, 0]], axis=1), step.shape)
+    )
     assert a.std(axis=0).max() > 0.1  # samples do differ
     with pytest.raises(ValueError, match="seeded numpy Generator"):
         model.predict(obs, mask, 8, 20)

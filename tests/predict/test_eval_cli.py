@@ -42,10 +42,17 @@ def test_oracle_goal_table_says_it_reads_the_future(data_root, capsys):
     assert "goal oracle (reads the future: the goal is the true position at the horizon)" in capsys.readouterr().out
     from groupnav.predict.tables import table_markdown
 
-    row = {"model": "navigan", "goal": "destination", "metric": "k1", "samples": 1,
-           "splits": dict.fromkeys(("eth", "hotel", "univ", "zara1", "zara2")), "avg": None}
-    assert "K=1, goal destination (reads the future)" in table_markdown({"rows": [row], "reference": [], "obs_len": 8,
-                                                                         "pred_len": 8, "seed": 0})
+    row = {
+        "model": "navigan",
+        "goal": "destination",
+        "metric": "k1",
+        "samples": 1,
+        "splits": dict.fromkeys(("eth", "hotel", "univ", "zara1", "zara2")),
+        "avg": None,
+    }
+    assert "K=1, goal destination (reads the future)" in table_markdown(
+        {"rows": [row], "reference": [], "obs_len": 8, "pred_len": 8, "seed": 0}
+    )
 
 
 def test_group_models_use_the_splits_classifier(data_root, capsys):
@@ -66,8 +73,24 @@ def test_tune_on_val_is_for_cv_s_on_a_split(tmp_path, capsys):
 
 def test_test_files_take_a_splits_shipped_weights(tmp_path, capsys):
     path = scene(tmp_path / "a.txt")
-    assert main(["predict", "eval", "--model", "sgan", "--test-file", str(path), "--weights", "zara1",
-                 "--samples", "2", "--json"]) == 0
+    assert (
+        main(
+            [
+                "predict",
+                "eval",
+                "--model",
+                "sgan",
+                "--test-file",
+                str(path),
+                "--weights",
+                "zara1",
+                "--samples",
+                "2",
+                "--json",
+            ]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out)["weights"] == "sgan_zara1_8_8.pt"
     assert main(["predict", "eval", "--model", "sgan", "--split", "eth", "--weights", "zara1"]) == 2
     assert "--weights is for --test-file runs" in capsys.readouterr().err

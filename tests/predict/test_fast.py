@@ -35,9 +35,14 @@ def scene(n, seed):
 
 
 def torch_displacements(generator, obs, goals, same, k, seed):
-    batch = make_batch(obs[None], np.ones((1, len(obs)), bool), 8, with_future=False,
-                       goals=goals[None] if getattr(generator, "uses_goals", False) else None,
-                       same_group=same[None])
+    batch = make_batch(
+        obs[None],
+        np.ones((1, len(obs)), bool),
+        8,
+        with_future=False,
+        goals=goals[None] if getattr(generator, "uses_goals", False) else None,
+        same_group=same[None],
+    )
     with torch.inference_mode():
         return generator(batch, k, torch.Generator().manual_seed(seed)).numpy()
 

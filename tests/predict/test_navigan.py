@@ -8,7 +8,6 @@ from groupnav.predict.neural import GeneratorPredictor, build_networks, model_co
 from groupnav.predict.training import load_train_config, train
 
 
-
 def walkers(headings_deg, speeds, n_obs=8):
     """One window; agent k starts at (k, 0) and walks at heading/speed (per 0.4 s step)."""
     traj = []
@@ -27,13 +26,15 @@ def test_group_mask_zeroes_non_members_and_weights_members_by_cos():
         same[0, i, j] = same[0, j, i] = True
     batch = make_batch(obs, np.ones((1, 5), bool), 8, with_future=False, same_group=same)
     w = group_pool_weights(batch).reshape(5, 5).numpy()
-    expected = np.array([
-        [1, 1, 0.5, 0, 1],
-        [1, 1, 0.5, 0, 1],
-        [0.5, 0.5, 1, 0, 1],
-        [0, 0, 0, 1, 0],
-        [1, 1, 1, 0, 1],
-    ])
+    expected = np.array(
+        [
+            [1, 1, 0.5, 0, 1],
+            [1, 1, 0.5, 0, 1],
+            [0.5, 0.5, 1, 0, 1],
+            [0, 0, 0, 1, 0],
+            [1, 1, 1, 0, 1],
+        ]
+    )
     np.testing.assert_allclose(w, expected, atol=1e-6)
 
 
@@ -70,8 +71,18 @@ def test_seeded_samples_and_padding(model):
 
 
 def test_moving_the_goal_moves_the_prediction(tiny_root, tmp_path):
-    config = load_train_config(model="navigan", split="eth", epochs=25, batch_size=8, eval_every=50,
-                               best_k=2, val_samples=2, lr_g=5e-3, adv_weight=0.0, threads=1)
+    config = load_train_config(
+        model="navigan",
+        split="eth",
+        epochs=25,
+        batch_size=8,
+        eval_every=50,
+        best_k=2,
+        val_samples=2,
+        lr_g=5e-3,
+        adv_weight=0.0,
+        threads=1,
+    )
     train(config, tmp_path / "run", data_dir=tiny_root, progress=False)
     from groupnav.predict.neural import load_predictor
 
@@ -97,7 +108,8 @@ def test_group_navigan_trains_with_per_file_group_flags(tiny_root, tmp_path):
     assert (flags == flags.transpose(0, 2, 1)).all() and not flags[:, range(n), range(n)].any()
     assert not flags[~windows.mask].any()
     assert true_step_seconds(tiny_root / "biwi_eth_train.txt") == pytest.approx(10 / 15)
-    config = load_train_config(model="group-navigan", split="eth", epochs=1, batch_size=8, eval_every=5,
-                               best_k=2, val_samples=2, threads=1)
+    config = load_train_config(
+        model="group-navigan", split="eth", epochs=1, batch_size=8, eval_every=5, best_k=2, val_samples=2, threads=1
+    )
     summary = train(config, tmp_path / "gn", data_dir=tiny_root, progress=False)
     assert summary["status"] == "finished" and (tmp_path / "gn" / "best.pt").is_file()

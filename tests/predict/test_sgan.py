@@ -118,8 +118,15 @@ def test_variety_loss_picks_the_best_sample_per_scene():
 def test_checkpoint_round_trip_weights_only(tmp_path):
     g, d = build_networks(model_config("sgan"))
     path = save_checkpoint(
-        {"model_type": "sgan", "model_config": g.config.to_dict(), "generator": g.state_dict(),
-         "discriminator": d.state_dict(), "data_protocol": {"split": "eth", "obs_len": 8}}, tmp_path / "c.pt")
+        {
+            "model_type": "sgan",
+            "model_config": g.config.to_dict(),
+            "generator": g.state_dict(),
+            "discriminator": d.state_dict(),
+            "data_protocol": {"split": "eth", "obs_len": 8},
+        },
+        tmp_path / "c.pt",
+    )
     raw = torch.load(path, weights_only=True)
     assert raw["format"] == "groupnav-checkpoint"
     state = load_checkpoint(path, model_type="sgan", protocol={"split": "eth"})

@@ -2,8 +2,8 @@
 
 
 def test_group_percentages_follow_the_labelled_sequences(data_root, groups_dir):
-    from groupnav.predict.tables import group_percentages
     from groupnav.groups.data import SPLIT_SEQUENCE
+    from groupnav.predict.tables import group_percentages
 
     pct = group_percentages(data_root)
     assert set(pct) == {*SPLIT_SEQUENCE, "avg"}

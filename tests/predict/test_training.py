@@ -13,14 +13,17 @@ from groupnav.predict.training import TrainingDiverged, load_train_config, resol
 
 
 def quick_config(**kw):
-    base = dict(model="sgan", split="eth", epochs=12, batch_size=8, eval_every=20, best_k=4,
-                val_samples=4, lr_g=3e-3, threads=1)
+    base = dict(
+        model="sgan", split="eth", epochs=12, batch_size=8, eval_every=20, best_k=4, val_samples=4, lr_g=3e-3, threads=1
+    )
     base.update(kw)
     return load_train_config(**base)
 
 
 def test_overfits_straight_lines(tiny_root, tmp_path):
-    summary = train(quick_config(epochs=30, lr_g=5e-3, adv_weight=0.0), tmp_path / "run", data_dir=tiny_root, progress=False)
+    summary = train(
+        quick_config(epochs=30, lr_g=5e-3, adv_weight=0.0), tmp_path / "run", data_dir=tiny_root, progress=False
+    )
     assert summary["status"] == "finished"
     log = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
     first, best = log[0]["val"]["scene_min"]["ade"], min(r["val"]["scene_min"]["ade"] for r in log)
@@ -43,7 +46,11 @@ def test_nan_loss_stops_and_keeps_last_good(tmp_path, scene_rows, monkeypatch):
     monkeypatch.setattr("groupnav.data.trajectories.MAX_COORDINATE", float("inf"))
     rng = np.random.default_rng(0)
     root = tmp_path / "data"
-    for folder, name, scale in (("all_data", "biwi_eth.txt", 1), ("train", "x_train.txt", 1e25), ("val", "x_val.txt", 1)):
+    for folder, name, scale in (
+        ("all_data", "biwi_eth.txt", 1),
+        ("train", "x_train.txt", 1e25),
+        ("val", "x_val.txt", 1),
+    ):
         (root / "eth_ucy" / folder).mkdir(parents=True, exist_ok=True)
         (root / "eth_ucy" / folder / name).write_text(scene_rows(rng, scale=scale))
     with pytest.raises(TrainingDiverged, match="diverged at iteration 0"):
@@ -79,32 +86,108 @@ def test_config_errors(tmp_path):
 
 def test_cli_train_and_eval(tiny_root, tmp_path, capsys):
     out = tmp_path / "cli_run"
-    code = main(["predict", "train", "--model", "sgan-p", "--split", "eth", "--data-dir", str(tiny_root),
-                 "--out", str(out), "--set", "epochs=2", "--set", "batch_size=8", "--set", "best_k=2",
-                 "--set", "eval_every=5", "--json"])
+    code = main(
+        [
+            "predict",
+            "train",
+            "--model",
+            "sgan-p",
+            "--split",
+            "eth",
+            "--data-dir",
+            str(tiny_root),
+            "--out",
+            str(out),
+            "--set",
+            "epochs=2",
+            "--set",
+            "batch_size=8",
+            "--set",
+            "best_k=2",
+            "--set",
+            "eval_every=5",
+            "--json",
+        ]
+    )
     summary = json.loads(capsys.readouterr().out)
     assert code == 0 and summary["iterations"] == summary["total_iterations"]
-    code = main(["predict", "eval", "--model", "sgan-p", "--split", "eth", "--data-dir", str(tiny_root),
-                 "--checkpoint", str(out / "best.pt"), "--json"])
+    code = main(
+        [
+            "predict",
+            "eval",
+            "--model",
+            "sgan-p",
+            "--split",
+            "eth",
+            "--data-dir",
+            str(tiny_root),
+            "--checkpoint",
+            str(out / "best.pt"),
+            "--json",
+        ]
+    )
     result = json.loads(capsys.readouterr().out)
     assert code == 0 and result["samples"] == 20 and result["scene_min"]["ade"] <= result["k1"]["ade"]
-    code = main(["predict", "eval", "--model", "sgan", "--split", "eth", "--data-dir", str(tiny_root),
-                 "--checkpoint", str(out / "best.pt")])
+    code = main(
+        [
+            "predict",
+            "eval",
+            "--model",
+            "sgan",
+            "--split",
+            "eth",
+            "--data-dir",
+            str(tiny_root),
+            "--checkpoint",
+            str(out / "best.pt"),
+        ]
+    )
     assert code == 2 and "holds a 'sgan-p' model" in capsys.readouterr().err
-    code = main(["predict", "eval", "--model", "sgan-p", "--split", "hotel", "--data-dir", str(tiny_root),
-                 "--checkpoint", str(out / "best.pt")])
+    code = main(
+        [
+            "predict",
+            "eval",
+            "--model",
+            "sgan-p",
+            "--split",
+            "hotel",
+            "--data-dir",
+            str(tiny_root),
+            "--checkpoint",
+            str(out / "best.pt"),
+        ]
+    )
     assert code == 2
 
 
 def test_windows_longer_than_every_track_are_refused(tiny_root, capsys):
     """The tiny scenes' walkers live 20 frames: no window of 8 + 30 exists."""
-    code = main(["predict", "eval", "--model", "cv", "--split", "eth", "--data-dir", str(tiny_root), "--pred-len", "30"])
+    code = main(
+        ["predict", "eval", "--model", "cv", "--split", "eth", "--data-dir", str(tiny_root), "--pred-len", "30"]
+    )
     assert code == 2 and "split(s) eth: no test window of 38 consecutive frames" in capsys.readouterr().err
 
 
 def test_train_into_a_run_folder_needs_resume_or_force(tiny_root, tmp_path, capsys):
-    args = ["predict", "train", "--model", "sgan", "--split", "eth", "--data-dir", str(tiny_root), "--out",
-            str(tmp_path / "run"), "--set", "epochs=1", "--set", "batch_size=8", "--set", "best_k=2", "--json"]
+    args = [
+        "predict",
+        "train",
+        "--model",
+        "sgan",
+        "--split",
+        "eth",
+        "--data-dir",
+        str(tiny_root),
+        "--out",
+        str(tmp_path / "run"),
+        "--set",
+        "epochs=1",
+        "--set",
+        "batch_size=8",
+        "--set",
+        "best_k=2",
+        "--json",
+    ]
     assert main(args) == 0
     capsys.readouterr()
     log = tmp_path / "run" / "log.jsonl"
@@ -126,18 +209,37 @@ def test_bad_checkpoints_are_one_line_errors_naming_the_file(tiny_root, tmp_path
         "nokeys.pt": {k: v for k, v in state.items() if k != "model_config"},
         "shape.pt": {**state, "generator": {**state["generator"], first: torch.zeros(3, 3)}},
         "missing.pt": {**state, "generator": {k: v for k, v in state["generator"].items() if k != first}},
-        "nan.pt": {**state, "generator": {**state["generator"], first: torch.full_like(state["generator"][first], float("nan"))}},
+        "nan.pt": {
+            **state,
+            "generator": {**state["generator"], first: torch.full_like(state["generator"][first], float("nan"))},
+        },
         "protocol.pt": {**state, "data_protocol": {**state["data_protocol"], "pred_len": 12}},
         "layout.pt": {**state, "model_config": {**state["model_config"], "input_layout": "abs"}},
     }
-    expected = {"nokeys.pt": "lacks model_config", "shape.pt": "size mismatch for " + first,
-                "missing.pt": "Missing key(s)", "nan.pt": "non-finite (NaN or inf) weights in " + first,
-                "protocol.pt": "another data protocol: pred_len=12 (expected 8)",
-                "layout.pt": "unexpected keyword argument 'input_layout'"}
+    expected = {
+        "nokeys.pt": "lacks model_config",
+        "shape.pt": "size mismatch for " + first,
+        "missing.pt": "Missing key(s)",
+        "nan.pt": "non-finite (NaN or inf) weights in " + first,
+        "protocol.pt": "another data protocol: pred_len=12 (expected 8)",
+        "layout.pt": "unexpected keyword argument 'input_layout'",
+    }
     for name, content in broken.items():
         torch.save(content, tmp_path / name)
-        code = main(["predict", "eval", "--model", "sgan", "--split", "eth", "--data-dir", str(tiny_root),
-                     "--checkpoint", str(tmp_path / name)])
+        code = main(
+            [
+                "predict",
+                "eval",
+                "--model",
+                "sgan",
+                "--split",
+                "eth",
+                "--data-dir",
+                str(tiny_root),
+                "--checkpoint",
+                str(tmp_path / name),
+            ]
+        )
         err = capsys.readouterr().err
         assert code == 2 and str(tmp_path / name) in err and expected[name] in err, (name, err)
         assert len(err.strip().splitlines()) == 1

@@ -5,9 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from groupnav.perception.types import point_segment_distance
 from groupnav.core.forces import SocialForceParams, interaction_terms
 from groupnav.core.motion import Command
+from groupnav.perception.types import point_segment_distance
 from groupnav.sim.scenario import GroupSpec, RobotSpec, Scenario, SpeedDist
 from groupnav.sim.world import World
 
@@ -16,9 +16,15 @@ PARKED = RobotSpec(start=(10.0, 0.4), goal=(10.5, 0.4), visible=False)
 
 def _counterflow(duration: float = 60.0, seed: int = 0) -> Scenario:
     return Scenario(
-        name="two-groups-counterflow", area=(20.0, 4.0), robot=PARKED, duration=duration, seed=seed,
-        groups=(GroupSpec(size=3, start=(2.0, 2.0), goal=(18.0, 2.0)),
-                GroupSpec(size=3, start=(18.0, 2.1), goal=(2.0, 2.1))),
+        name="two-groups-counterflow",
+        area=(20.0, 4.0),
+        robot=PARKED,
+        duration=duration,
+        seed=seed,
+        groups=(
+            GroupSpec(size=3, start=(2.0, 2.0), goal=(18.0, 2.0)),
+            GroupSpec(size=3, start=(18.0, 2.1), goal=(2.0, 2.1)),
+        ),
     )
 
 
@@ -54,8 +60,14 @@ def test_counterflow_groups_never_overlap_and_stay_together():
 
 
 def test_free_group_walks_together():
-    s = Scenario(name="free-group", area=(60.0, 10.0), robot=PARKED, duration=30.0, on_goal="leave",
-                 groups=(GroupSpec(size=3, start=(5.0, 5.0), goal=(58.0, 5.0)),))
+    s = Scenario(
+        name="free-group",
+        area=(60.0, 10.0),
+        robot=PARKED,
+        duration=30.0,
+        on_goal="leave",
+        groups=(GroupSpec(size=3, start=(5.0, 5.0), goal=(58.0, 5.0)),),
+    )
     nearest = []
     for gt in _run(World(s)):
         d = np.linalg.norm(gt.positions[:, None] - gt.positions[None], axis=-1)
@@ -65,8 +77,14 @@ def test_free_group_walks_together():
 
 
 def test_free_walker_reaches_desired_speed():
-    s = Scenario(name="free-walker", area=(40.0, 10.0), robot=PARKED, duration=6.0, on_goal="leave",
-                 individuals=(GroupSpec(size=1, start=(3.0, 5.0), goal=(38.0, 5.0), speed=SpeedDist(1.3, 0.0)),))
+    s = Scenario(
+        name="free-walker",
+        area=(40.0, 10.0),
+        robot=PARKED,
+        duration=6.0,
+        on_goal="leave",
+        individuals=(GroupSpec(size=1, start=(3.0, 5.0), goal=(38.0, 5.0), speed=SpeedDist(1.3, 0.0)),),
+    )
     world = World(s)
     world.crowd.vel[:] = 0.0  # start at rest: the goal force must bring it up to speed
     speeds = [np.linalg.norm(gt.velocities[0]) for gt in _run(world)]
@@ -89,20 +107,33 @@ def test_same_seed_same_episode_and_other_seed_differs():
 
 def test_pedestrians_avoid_a_visible_robot_and_ignore_an_invisible_one():
     def closest(visible):
-        s = Scenario(name="robot", area=(20.0, 6.0), duration=6.0, on_goal="leave",
-                     robot=RobotSpec(start=(10.0, 3.0), goal=(10.5, 3.0), visible=visible),
-                     individuals=(GroupSpec(size=1, start=(3.0, 3.0), goal=(18.0, 3.0)),))
+        s = Scenario(
+            name="robot",
+            area=(20.0, 6.0),
+            duration=6.0,
+            on_goal="leave",
+            robot=RobotSpec(start=(10.0, 3.0), goal=(10.5, 3.0), visible=visible),
+            individuals=(GroupSpec(size=1, start=(3.0, 3.0), goal=(18.0, 3.0)),),
+        )
         w = World(s)
-        return min(np.linalg.norm(gt.positions[0] - gt.robot_pose[:2]) - gt.radii[0] - gt.robot_radius
-                   for gt in _run(w) if len(gt.positions))
+        return min(
+            np.linalg.norm(gt.positions[0] - gt.robot_pose[:2]) - gt.radii[0] - gt.robot_radius
+            for gt in _run(w)
+            if len(gt.positions)
+        )
 
     assert closest(True) > 0.0  # steps around it (no contact)
     assert closest(False) < 0.0  # walks through the robot it cannot see
 
 
 def test_respawn_keeps_density_and_leave_empties():
-    base = Scenario(name="loop", area=(12.0, 4.0), robot=PARKED, duration=20.0,
-                    individuals=(GroupSpec(size=1, start=(1.0, 2.0), goal=(11.0, 2.0)),))
+    base = Scenario(
+        name="loop",
+        area=(12.0, 4.0),
+        robot=PARKED,
+        duration=20.0,
+        individuals=(GroupSpec(size=1, start=(1.0, 2.0), goal=(11.0, 2.0)),),
+    )
     w = World(base)
     counts = [len(gt.ids) for gt in _run(w)]
     assert min(counts) == 1 and w.ground_truth().ids[0] > 0  # respawned with a new identity
@@ -120,8 +151,13 @@ def test_respawn_waits_for_the_robot_to_be_clear_and_the_counterfactual_replays_
     # A walker looping from x = 1 to 11 past a robot parked 2 m from its start: with a 4 m
     # clearance it must not reappear while the robot stands there; the robot drives off
     # after 12 s (the walker first arrives at about 8 s), then it may.
-    base = Scenario(name="loop", area=(12.0, 6.0), robot=RobotSpec(start=(3.5, 4.0), goal=(11.0, 4.0)),
-                    duration=40.0, individuals=(GroupSpec(size=1, start=(1.0, 2.0), goal=(11.0, 2.0)),))
+    base = Scenario(
+        name="loop",
+        area=(12.0, 6.0),
+        robot=RobotSpec(start=(3.5, 4.0), goal=(11.0, 4.0)),
+        duration=40.0,
+        individuals=(GroupSpec(size=1, start=(1.0, 2.0), goal=(11.0, 2.0)),),
+    )
 
     def drive(world: World) -> tuple[list[int], list[np.ndarray]]:
         ids, robot = [], []

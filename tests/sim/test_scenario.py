@@ -88,7 +88,10 @@ def test_load_by_path_and_heading_goal(tmp_path):
     [
         (("width = 10.0", 'width = "wide"'), "'area.width' must be a number > 0.5"),
         (("size = 3", "size = 1"), "'groups[0].size' must be an integer >= 2"),
-        (("heading_deg = 90", "heading_deg = 90\nspeed = { mean = -1 }"), "'groups[0].speed.mean' must be a number > 0"),
+        (
+            ("heading_deg = 90", "heading_deg = 90\nspeed = { mean = -1 }"),
+            "'groups[0].speed.mean' must be a number > 0",
+        ),
         (("goal = [9.0, 3.0]", "goal = [19.0, 3.0]"), "'robot.goal' must be a point inside the area"),
         (("heading_deg = 90", "heading_deg = 90\ncolour = 'red'"), "unknown key(s) 'groups[0].colour'"),
         (("heading_deg = 90", "goal = [5.0, 5.0]\nheading_deg = 90"), "exactly one of 'goal' or 'heading_deg'"),
@@ -97,12 +100,17 @@ def test_load_by_path_and_heading_goal(tmp_path):
         (('name = "mini"', 'name = "mini"\nrespawn_clearance = -1'), "'respawn_clearance' must be a number >= 0"),
         (('name = "mini"', 'name = "mini"\nduration = 1e308'), "'duration' must be a number > 0 and <= 3600.0"),
         (('name = "mini"', 'name = "mini"\nduration = nan'), "'duration' must be a number > 0 and <= 3600.0"),
-        (('name = "mini"', 'name = "mini"\nduration = 3600\ndt = 0.05'), "(3600 s / 0.05 s) makes 72000 steps; at most 36000"),
+        (
+            ('name = "mini"', 'name = "mini"\nduration = 3600\ndt = 0.05'),
+            "(3600 s / 0.05 s) makes 72000 steps; at most 36000",
+        ),
         (("width = 10.0", "width = 1e308"), "'area.width' must be a number > 0.5 and <= 1000.0"),
         (("height = 6.0", "height = 3000.0"), "'area.height' must be a number > 0.5 and <= 1000.0"),
         (("size = 3", "size = 1000000"), "'groups[0].size' must be an integer >= 2 and <= 1000"),
-        (("heading_deg = 90", "heading_deg = 90\n[[groups]]\nsize = 998\nstart = [5.0, 3.0]\nheading_deg = 0"),
-         "1001 people in the groups and individuals; at most 1000"),
+        (
+            ("heading_deg = 90", "heading_deg = 90\n[[groups]]\nsize = 998\nstart = [5.0, 3.0]\nheading_deg = 0"),
+            "1001 people in the groups and individuals; at most 1000",
+        ),
     ],
 )
 def test_bad_files_name_key_and_expectation(tmp_path, edit, message):
@@ -146,8 +154,15 @@ def test_unreachable_goal_warns(tmp_path):
 
 
 def test_a_boxed_in_robot_among_no_walkers_is_warned(tmp_path):
-    box = "".join(f"[[walls]]\nstart = {a}\nend = {b}\n" for a, b in [
-        ([0.5, 2.0], [2.0, 2.0]), ([2.0, 2.0], [2.0, 4.0]), ([2.0, 4.0], [0.5, 4.0]), ([0.5, 4.0], [0.5, 2.0])])
+    box = "".join(
+        f"[[walls]]\nstart = {a}\nend = {b}\n"
+        for a, b in [
+            ([0.5, 2.0], [2.0, 2.0]),
+            ([2.0, 2.0], [2.0, 4.0]),
+            ([2.0, 4.0], [0.5, 4.0]),
+            ([0.5, 4.0], [0.5, 2.0]),
+        ]
+    )
     text = MINIMAL[: MINIMAL.index("[[groups]]")] + box
     with pytest.warns(ScenarioWarning, match="the robot cannot reach its goal"):
         assert len(place(load_scenario(_write(tmp_path, text))).positions) == 0
@@ -162,7 +177,8 @@ def test_python_api_parse():
 
 def test_goal_at_the_start_warns(tmp_path):
     text = MINIMAL.replace("heading_deg = 90", "heading_deg = 90\nstart_region = [5.0, 5.0, 5.0, 5.0]").replace(
-        "start = [5.0, 3.0]\n", "")
+        "start = [5.0, 3.0]\n", ""
+    )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         place(load_scenario(_write(tmp_path, text)))

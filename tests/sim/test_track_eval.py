@@ -15,13 +15,16 @@ from groupnav.sim.world import GroundTruth, World
 def _gt(positions, ids):
     p = np.asarray(positions, float)
     n = len(p)
-    return GroundTruth(0.0, np.asarray(ids), p, np.zeros((n, 2)), np.full(n, 0.25), np.zeros(n, int),
-                       np.zeros(3), np.zeros(2), 0.3)
+    return GroundTruth(
+        0.0, np.asarray(ids), p, np.zeros((n, 2)), np.full(n, 0.25), np.zeros(n, int), np.zeros(3), np.zeros(2), 0.3
+    )
 
 
 def _tracks(positions, ids):
-    return [Track(i, 0.0, np.asarray(p, float), np.zeros(2), np.eye(2), np.zeros((8, 2)), 8, 1.0, 0)
-            for p, i in zip(positions, ids)]
+    return [
+        Track(i, 0.0, np.asarray(p, float), np.zeros(2), np.eye(2), np.zeros((8, 2)), 8, 1.0, 0)
+        for p, i in zip(positions, ids)
+    ]
 
 
 def test_clear_mot_counts():
@@ -72,13 +75,16 @@ def test_track_eval_detector_overrides_and_detection_errors(capsys):
     assert "detector.body_radius" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("flags, message", [
-    (["--set", "detector.eps=-1"], "detector.eps must be > 0, got -1.0"),
-    (["--set", "detector.min_width=1.0"], r"detector.min_width \(1.0\) must be at most max_width"),
-    (["--set", "birth_hits=0"], "tracker.birth_hits must be > 0, got 0"),
-    (["--range-noise", "-0.1"], "lidar.noise_std must be >= 0, got -0.1"),
-    (["--pose-xy-std", "-1"], "pose_noise.xy_std must be >= 0, got -1.0"),
-])
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--set", "detector.eps=-1"], "detector.eps must be > 0, got -1.0"),
+        (["--set", "detector.min_width=1.0"], r"detector.min_width \(1.0\) must be at most max_width"),
+        (["--set", "birth_hits=0"], "tracker.birth_hits must be > 0, got 0"),
+        (["--range-noise", "-0.1"], "lidar.noise_std must be >= 0, got -0.1"),
+        (["--pose-xy-std", "-1"], "pose_noise.xy_std must be >= 0, got -1.0"),
+    ],
+)
 def test_track_eval_refuses_settings_out_of_range(flags, message, capsys):
     assert main(["sim", "track-eval", "--scenario", "paper-2groups", "--duration", "1", *flags]) == 2
     assert re.search(message, capsys.readouterr().err)

@@ -40,7 +40,8 @@ def test_gif_rings_the_group_followed(tmp_path):
     assert len(result.followed) == len(result.trace.robot_xy)
     counts = [len(f) for f in result.followed]
     assert max(counts) >= 2  # the robot falls in behind the group walking its way
-    gif = animate(result.trace, tmp_path / "f.gif", result.waypoints, scenario.segments(), every=10,
-                  followed=result.followed)
+    gif = animate(
+        result.trace, tmp_path / "f.gif", result.waypoints, scenario.segments(), every=10, followed=result.followed
+    )
     with Image.open(gif) as im:
         assert im.n_frames == len(range(0, len(result.trace.robot_xy), 10))

@@ -14,8 +14,8 @@ import numpy as np
 from groupnav.data import trajectories
 from groupnav.data.splits import PARTS, SPLITS, load_split, split_files
 from groupnav.data.windows import WindowConfig
-from groupnav.predict.evaluate import evaluate_predictor
 from groupnav.predict.baselines import ConstantVelocityPredictor
+from groupnav.predict.evaluate import evaluate_predictor
 
 
 def run() -> dict:

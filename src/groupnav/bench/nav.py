@@ -11,9 +11,9 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
+from groupnav.core.motion import Command
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.planning.local import build_library
-from groupnav.core.motion import Command
 from groupnav.sim.scenario import load_scenario
 from groupnav.sim.world import World
 

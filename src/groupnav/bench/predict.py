@@ -24,8 +24,8 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
-from groupnav.core import jit
 from groupnav.bench.groups import synthetic_scene
+from groupnav.core import jit
 from groupnav.groups.api import detect_groups, same_group_matrix
 from groupnav.predict.base import constant_velocity_goal
 from groupnav.predict.baselines import ConstantVelocityPredictor
@@ -108,7 +108,9 @@ def _train_iterations_per_s(model: str, iterations: int = 5) -> float:
     rng = np.random.default_rng(0)
     traj = np.cumsum(rng.normal(0, 0.3, size=(64, 12, 16, 2)), axis=2)
     same = rng.random((64, 12, 12)) < 0.2
-    batch = make_batch(traj, np.ones((64, 12), bool), 8, goals=traj[:, :, -1], same_group=same | same.transpose(0, 2, 1))
+    batch = make_batch(
+        traj, np.ones((64, 12), bool), 8, goals=traj[:, :, -1], same_group=same | same.transpose(0, 2, 1)
+    )
     g, d = build_networks(model_config(model))
     config = TrainConfig(model=model)
     opt_g, opt_d = torch.optim.Adam(g.parameters(), config.lr_g), torch.optim.Adam(d.parameters(), config.lr_d)
@@ -135,7 +137,8 @@ def run() -> dict:
                     for k in (1, 20):
                         entry[f"1+{n}_agents_k{k}"] = _inference(model, n, k)
             inference["group-navigan"]["1+30_agents_k1_all_pairs_in_gate"] = _inference(
-                "group-navigan", 30, 1, crowded=True)
+                "group-navigan", 30, 1, crowded=True
+            )
             obs, mask, _ = _scene(31)
             cv = ConstantVelocityPredictor()
             wall, cpu = np.median([_timed(lambda: cv.predict(obs, mask, 8, 1)) for _ in range(200)], axis=0)

@@ -10,13 +10,13 @@ time at 10 Hz).
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from groupnav.perception import Perception
 from groupnav.core.motion import Command
+from groupnav.perception import Perception
 from groupnav.sim.robot import drive_to_goal
 from groupnav.sim.scenario import load_scenario, random_scenario
 from groupnav.sim.world import World

@@ -24,7 +24,13 @@ def check_data(data_dir: str | None, obs_len: int = 8, progress: bool = True) ->
     for part, path in tqdm(paths, desc="reading files", disable=not progress, leave=False):
         data = read_trajectory_file(path)
         files.append(
-            {"name": path.name, "part": PART_DIRS[part], "rows": len(data.rows), "frames": data.num_frames, "peds": data.num_peds}
+            {
+                "name": path.name,
+                "part": PART_DIRS[part],
+                "rows": len(data.rows),
+                "frames": data.num_frames,
+                "peds": data.num_peds,
+            }
         )
     splits: dict = {}
     jobs = [(s, p, part) for s in SPLITS for p in CHECK_HORIZONS for part in PARTS]
@@ -42,15 +48,22 @@ def _cmd_check(args: argparse.Namespace) -> int:
     for line in result["differences"] or ():
         print(f"groupnav: data check: {line}", file=sys.stderr)
     if code:
-        print(f"groupnav: data check: {len(result['differences'])} difference(s) from the Social GAN files; "
-              "for other data, pass --custom", file=sys.stderr)
+        print(
+            f"groupnav: data check: {len(result['differences'])} difference(s) from the Social GAN files; "
+            "for other data, pass --custom",
+            file=sys.stderr,
+        )
     if args.json:
         print_json(result)
         return code
     pinned_note = "" if args.custom or code else ", files and counts as the Social GAN protocol pins them"
     print(f"data: {result['data_dir']} — {len(result['files'])} files, all lines valid{pinned_note}\n")
-    print(markdown_table(["file", "folder", "rows", "frames", "pedestrians"],
-                         [[f["name"], f["part"], f["rows"], f["frames"], f["peds"]] for f in result["files"]]))
+    print(
+        markdown_table(
+            ["file", "folder", "rows", "frames", "pedestrians"],
+            [[f["name"], f["part"], f["rows"], f["frames"], f["peds"]] for f in result["files"]],
+        )
+    )
     print("\nwindows per split (sequences / pedestrian-trajectories):\n")
     rows = []
     for split, horizons in result["splits"].items():
@@ -61,7 +74,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def add_data_dir_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--data-dir", help="data root holding eth_ucy/ and groups/ (default: $GROUPNAV_DATA, else ./data)")
+    parser.add_argument(
+        "--data-dir", help="data root holding eth_ucy/ and groups/ (default: $GROUPNAV_DATA, else ./data)"
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -69,7 +84,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = data.add_subparsers(dest="data_command", metavar="SUBCOMMAND", required=True)
     check = sub.add_parser("check", help="validate all ETH/UCY files and count windows per split")
     add_data_dir_option(check)
-    check.add_argument("--custom", action="store_true", help="data of your own: do not compare the files and "
-                       "counts with the Social GAN protocol's (exit 1 where they differ)")
+    check.add_argument(
+        "--custom",
+        action="store_true",
+        help="data of your own: do not compare the files and "
+        "counts with the Social GAN protocol's (exit 1 where they differ)",
+    )
     check.add_argument("--json", action="store_true", help="print the counts as JSON")
     check.set_defaults(func=_cmd_check)

@@ -26,12 +26,29 @@ from groupnav.sim.scenario import load_scenario
 from groupnav.viz.episode import animate, mp4_available, plot_trajectories
 
 DEMO_PLANNERS = ("direct", "sgan", "group-navigan")
-SHOWN = ("success", "time_to_goal", "collisions", "min_gap", "intimate_time_frac", "personal_time_frac",
-         "group_intrusions", "group_intrusion_time_frac", "disturbance", "disturbance_window", "path_ratio")
+SHOWN = (
+    "success",
+    "time_to_goal",
+    "collisions",
+    "min_gap",
+    "intimate_time_frac",
+    "personal_time_frac",
+    "group_intrusions",
+    "group_intrusion_time_frac",
+    "disturbance",
+    "disturbance_window",
+    "path_ratio",
+)
 
 
-def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple[str, ...],
-             progress: bool = True, mcap: str | Path | None = None) -> dict:
+def run_demo(
+    out_dir: str | Path,
+    scenario_name: str,
+    seed: int,
+    planners: tuple[str, ...],
+    progress: bool = True,
+    mcap: str | Path | None = None,
+) -> dict:
     """``mcap``: also record every planner's episode into this MCAP file, topics under
     ``/<planner>`` (docs/integrations.md)."""
     out = Path(out_dir)
@@ -45,12 +62,27 @@ def run_demo(out_dir: str | Path, scenario_name: str, seed: int, planners: tuple
             results[planner] = run_episode(scenario, seed, NavConfig(planner=planner), on_step=hook)
             if progress:
                 print(f"  {planner}: episode simulated in {time.perf_counter() - t0:.1f} s")
-    files = [plot_trajectories({p: r.trace for p, r in results.items()}, out / "trajectories.png",
-                               scenario.segments(), f"{scenario.name}, seed {seed}")]
+    files = [
+        plot_trajectories(
+            {p: r.trace for p, r in results.items()},
+            out / "trajectories.png",
+            scenario.segments(),
+            f"{scenario.name}, seed {seed}",
+        )
+    ]
     shown = planners[-1]
     for suffix in (".gif", ".mp4") if mp4_available() else (".gif",):  # MP4 with the [mp4] extra
-        files.append(animate(results[shown].trace, out / f"episode_{shown}{suffix}", results[shown].waypoints,
-                             scenario.segments(), every=3, title=shown, followed=results[shown].followed))
+        files.append(
+            animate(
+                results[shown].trace,
+                out / f"episode_{shown}{suffix}",
+                results[shown].waypoints,
+                scenario.segments(),
+                every=3,
+                title=shown,
+                followed=results[shown].followed,
+            )
+        )
     metrics = {p: r.metrics for p, r in results.items()}
     table = markdown_table(["metric", *planners], [[k, *(_fmt(metrics[p][k]) for p in planners)] for k in SHOWN])
     write_text(out / "metrics.md", f"# {scenario.name}, seed {seed}\n\n{table}\n")
@@ -89,7 +121,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", default="paper-6groups", help="built-in name or TOML file")
     p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--planners", default=",".join(DEMO_PLANNERS), help="comma-separated, compared in one figure")
-    p.add_argument("--mcap", metavar="FILE", help="also record every planner's episode for Foxglove, topics under "
-                   "/<planner> (needs groupnav[foxglove])")
+    p.add_argument(
+        "--mcap",
+        metavar="FILE",
+        help="also record every planner's episode for Foxglove, topics under /<planner> (needs groupnav[foxglove])",
+    )
     p.add_argument("--json", action="store_true", help="print the files and metrics as JSON")
     p.set_defaults(func=_cmd_demo)

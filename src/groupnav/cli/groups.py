@@ -13,8 +13,8 @@ from groupnav.errors import GroupnavError
 from groupnav.groups.data import SEQUENCES, SPLIT_SEQUENCE, load_sequences
 from groupnav.groups.evaluate import METRICS, MODELS, PROTOCOLS, EvalConfig, evaluate, statistics
 from groupnav.groups.model import DEFAULT_MODEL_PATH, MODELS_DIR, PairClassifier
-from groupnav.groups.train import TrainConfig, fit_classifier
 from groupnav.groups.pairs import sequence_pair_frames
+from groupnav.groups.train import TrainConfig, fit_classifier
 from groupnav.report import markdown_table, print_json
 
 
@@ -53,8 +53,10 @@ def _train_out(args: argparse.Namespace) -> Path:
     """The model file to write: never the package's shipped folder, never an existing file without --force."""
     out = args.out or Path("runs/groups") / (f"svm_without_{args.leave_out}.npz" if args.leave_out else "svm_all.npz")
     if out.resolve().parent == MODELS_DIR.resolve():
-        raise GroupnavError(f"--out {out}: refusing to write into the package's shipped models folder {MODELS_DIR}; "
-                            "write elsewhere and copy the file in deliberately (docs/groups.md)")
+        raise GroupnavError(
+            f"--out {out}: refusing to write into the package's shipped models folder {MODELS_DIR}; "
+            "write elsewhere and copy the file in deliberately (docs/groups.md)"
+        )
     if out.exists() and not args.force:
         raise GroupnavError(f"--out {out} exists; pass --force to overwrite it")
     return out
@@ -73,8 +75,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.json:
         print_json(dict(model.meta, path=str(path), support_vectors=len(model.support_vectors), gamma=model.gamma))
         return 0
-    print(f"saved {path}: {len(model.support_vectors)} support vectors, C {model.meta['C']}, "
-          f"gamma {model.gamma}, positive share {model.meta['positive_share']}, CV F1 {model.meta['cv_min_f1']:.3f}")
+    print(
+        f"saved {path}: {len(model.support_vectors)} support vectors, C {model.meta['C']}, "
+        f"gamma {model.gamma}, positive share {model.meta['positive_share']}, CV F1 {model.meta['cv_min_f1']:.3f}"
+    )
     return 0
 
 
@@ -86,11 +90,15 @@ def _cmd_stats(args: argparse.Namespace) -> int:
         print_json(result)
         return 0
     print(f"group fractions (predicted by {args.model}; pedestrian in a group in >= half of its samples)")
-    print(markdown_table(
-        ["sequence", "pedestrians", "labelled %", "predicted %"],
-        [[n, r["pedestrians"], f"{100 * r['labelled_fraction']:.1f}", f"{100 * r['predicted_fraction']:.1f}"]
-         for n, r in result.items()],
-    ))
+    print(
+        markdown_table(
+            ["sequence", "pedestrians", "labelled %", "predicted %"],
+            [
+                [n, r["pedestrians"], f"{100 * r['labelled_fraction']:.1f}", f"{100 * r['predicted_fraction']:.1f}"]
+                for n, r in result.items()
+            ],
+        )
+    )
     return 0
 
 
@@ -103,7 +111,9 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def _training(p: argparse.ArgumentParser) -> None:
     defaults = TrainConfig()
-    p.add_argument("--n-pairs", type=int, default=defaults.n_pairs, help="subsampled training pairs (default %(default)s)")
+    p.add_argument(
+        "--n-pairs", type=int, default=defaults.n_pairs, help="subsampled training pairs (default %(default)s)"
+    )
     p.add_argument("--seed", type=seed_arg, default=defaults.seed, help="subsampling seed (default %(default)s)")
 
 
@@ -113,20 +123,32 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("eval", help=f"evaluate a classifier on {', '.join(SEQUENCES)}")
     p.add_argument("--protocol", choices=PROTOCOLS, default="loso", help="default %(default)s")
-    p.add_argument("--model", choices=MODELS, default="svm",
-                   help="svm: train one per test sequence; shipped: the shipped per-split models (loso only); "
-                        "spencer (default %(default)s)")
-    p.add_argument("--threshold", type=_probability, default=0.5, help="link pairs with p >= this (default %(default)s)")
+    p.add_argument(
+        "--model",
+        choices=MODELS,
+        default="svm",
+        help="svm: train one per test sequence; shipped: the shipped per-split models (loso only); "
+        "spencer (default %(default)s)",
+    )
+    p.add_argument(
+        "--threshold", type=_probability, default=0.5, help="link pairs with p >= this (default %(default)s)"
+    )
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     _common(p)
     _training(p)
     p.set_defaults(func=_cmd_eval)
 
     p = sub.add_parser("train", help="train the SVM on the labelled sequences (all five, or all but one) and save it")
-    p.add_argument("--leave-out", choices=SEQUENCES,
-                   help="train without this sequence (the model of the prediction split whose test scene it is)")
-    p.add_argument("--out", type=Path, help="model file (default runs/groups/svm_all.npz or svm_without_SEQ.npz; "
-                                           "never the package's models folder)")
+    p.add_argument(
+        "--leave-out",
+        choices=SEQUENCES,
+        help="train without this sequence (the model of the prediction split whose test scene it is)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="model file (default runs/groups/svm_all.npz or svm_without_SEQ.npz; never the package's models folder)",
+    )
     p.add_argument("--force", action="store_true", help="overwrite an existing --out")
     p.add_argument("--json", action="store_true", help="print the chosen hyperparameters as JSON")
     _common(p)

@@ -36,17 +36,22 @@ def _nav_config(args: argparse.Namespace) -> NavConfig:
     SpaceTimeConfig, LocalPlannerConfig, its TimeAwareConfig and DetectorConfig fields)."""
     if args.checkpoint and PLANNERS[args.planner].predictor is None:
         raise GroupnavError(f"--checkpoint: planner {args.planner!r} uses no predictor")
-    known = {**settable_fields(SocialPlannerConfig, "social."), **settable_fields(SpaceTimeConfig, "spacetime."),
-             **settable_fields(LocalPlannerConfig, "local."), **settable_fields(TimeAwareConfig, "timed."),
-             **settable_fields(DetectorConfig, "detector.")}
+    known = {
+        **settable_fields(SocialPlannerConfig, "social."),
+        **settable_fields(SpaceTimeConfig, "spacetime."),
+        **settable_fields(LocalPlannerConfig, "local."),
+        **settable_fields(TimeAwareConfig, "timed."),
+        **settable_fields(DetectorConfig, "detector."),
+    }
     values: dict[str, dict] = {"social": {}, "spacetime": {}, "local": {}, "timed": {}, "detector": {}}
     form = "social.KEY=VALUE, spacetime.KEY=VALUE, local.KEY=VALUE, timed.KEY=VALUE or detector.KEY=VALUE"
     for key, value in parse_overrides(args.set, known, form).items():
         prefix, _, name = key.partition(".")
         values[prefix][name] = value
     if (values["local"] or values["timed"]) and PLANNERS[args.planner].local is None:
-        raise GroupnavError(f"--set local.* / timed.*: planner {args.planner!r} commands velocities itself, "
-                            "with no local planner")
+        raise GroupnavError(
+            f"--set local.* / timed.*: planner {args.planner!r} commands velocities itself, with no local planner"
+        )
     return with_overrides(NavConfig(planner=args.planner, predictor_checkpoint=args.checkpoint), values)
 
 
@@ -56,8 +61,10 @@ MAX_WORKERS = 1024  # processes or threads started at once
 
 def _check_counts(args: argparse.Namespace) -> None:
     if not 1 <= args.episodes <= MAX_EPISODES or not (1 <= args.workers <= MAX_WORKERS or args.workers == -1):
-        raise GroupnavError(f"--episodes must be in 1 … {MAX_EPISODES} and --workers in 1 … {MAX_WORKERS} (or -1: all), "
-                            f"got {args.episodes} and {args.workers}")
+        raise GroupnavError(
+            f"--episodes must be in 1 … {MAX_EPISODES} and --workers in 1 … {MAX_WORKERS} (or -1: all), "
+            f"got {args.episodes} and {args.workers}"
+        )
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -68,15 +75,26 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
         with McapRecorder(args.mcap, scenario.segments()) as recorder:
             run_episode(scenario, args.seed, replace(config, counterfactual=False), on_step=recorder)
-    summary = run_experiment(scenario, args.planner, args.episodes, args.seed, args.workers, args.out,
-                             progress=not args.json, config=config, backend=args.backend)
+    summary = run_experiment(
+        scenario,
+        args.planner,
+        args.episodes,
+        args.seed,
+        args.workers,
+        args.out,
+        progress=not args.json,
+        config=config,
+        backend=args.backend,
+    )
     if args.mcap:
         summary["mcap"] = {"file": args.mcap, "seed": args.seed}
     if args.json:
         print_json(summary)
         return 0
-    print(f"{summary['planner']} on {summary['scenario']}: {summary['episodes']} episodes "
-          f"({summary['failed_episodes']} failed); mean [95 % CI]")
+    print(
+        f"{summary['planner']} on {summary['scenario']}: {summary['episodes']} episodes "
+        f"({summary['failed_episodes']} failed); mean [95 % CI]"
+    )
     print(markdown_table(["metric", "value"], [[k, _fmt(v)] for k, v in summary["metrics"].items()]))
     if args.out:
         print(f"per-episode records and summary in {args.out}")
@@ -91,14 +109,18 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     summaries = run_summary(args.a) or {}, run_summary(args.b) or {}
     scenarios = [s.get("scenario") for s in summaries]
     if None not in scenarios and scenarios[0] != scenarios[1]:
-        raise GroupnavError(f"A ran {scenarios[0]}, B {scenarios[1]}: a seed pairs two episodes only within one "
-                            "scenario")
+        raise GroupnavError(
+            f"A ran {scenarios[0]}, B {scenarios[1]}: a seed pairs two episodes only within one scenario"
+        )
     result = paired_comparison(load_episodes(args.a), load_episodes(args.b))
     codes = [s.get("code") for s in summaries]
     result.update(a=args.a, b=args.b, code={"a": codes[0], "b": codes[1]})
     if None not in codes and codes[0] != codes[1]:
-        print(f"groupnav: note: A and B were run by different code (digests {codes[0]} and {codes[1]}): the "
-              "difference includes the code's", file=sys.stderr)
+        print(
+            f"groupnav: note: A and B were run by different code (digests {codes[0]} and {codes[1]}): the "
+            "difference includes the code's",
+            file=sys.stderr,
+        )
     if args.json:
         print_json(result)
         return 0
@@ -118,8 +140,17 @@ def _cmd_table(args: argparse.Namespace) -> int:
     _check_counts(args)
     planners = parse_planners(args.planners)
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
-    results = sweep(planners, scenarios, args.episodes, args.seed, args.workers, Path(args.out),
-                    progress=not args.json, backend=args.backend, any_code=args.any_code)
+    results = sweep(
+        planners,
+        scenarios,
+        args.episodes,
+        args.seed,
+        args.workers,
+        Path(args.out),
+        progress=not args.json,
+        backend=args.backend,
+        any_code=args.any_code,
+    )
     command = "groupnav nav table " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else "groupnav nav table"
     text = render(results, command.strip())
     if args.doc:
@@ -143,20 +174,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--episodes", type=int, default=10)
     run.add_argument("--seed", type=seed_arg, default=0, help="episode k uses seed + k")
     run.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib; -1: all cores)")
-    run.add_argument("--backend", default="loky", choices=BACKENDS,
-                     help="joblib backend for --workers > 1; ray: a Ray cluster (pip install ray)")
+    run.add_argument(
+        "--backend",
+        default="loky",
+        choices=BACKENDS,
+        help="joblib backend for --workers > 1; ray: a Ray cluster (pip install ray)",
+    )
     run.add_argument("--out", help="folder for per-episode JSONL and the summary")
-    run.add_argument("--mcap", metavar="FILE", help="also record the first seed's episode for Foxglove "
-                     "(needs groupnav[foxglove])")
+    run.add_argument(
+        "--mcap", metavar="FILE", help="also record the first seed's episode for Foxglove (needs groupnav[foxglove])"
+    )
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.add_argument("--checkpoint", help="predictor checkpoint instead of the shipped weights")
-    run.add_argument("--set", action="append", default=[],
-                     metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE|timed.KEY=VALUE|detector.KEY=VALUE",
-                     help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig), "
-                     "local planner (LocalPlannerConfig), its time-aware part (TimeAwareConfig) or person detector "
-                     "(DetectorConfig) setting, repeatable")
-    run.add_argument("--disturbance-window", type=number_arg(0), default=NavConfig.disturbance_window, metavar="S",
-                     help="seconds between the robot-free branches of the disturbance_window metric (0: none)")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="social.KEY=VALUE|spacetime.KEY=VALUE|local.KEY=VALUE|timed.KEY=VALUE|detector.KEY=VALUE",
+        help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig), "
+        "local planner (LocalPlannerConfig), its time-aware part (TimeAwareConfig) or person detector "
+        "(DetectorConfig) setting, repeatable",
+    )
+    run.add_argument(
+        "--disturbance-window",
+        type=number_arg(0),
+        default=NavConfig.disturbance_window,
+        metavar="S",
+        help="seconds between the robot-free branches of the disturbance_window metric (0: none)",
+    )
     run.set_defaults(func=_cmd_run)
 
     compare = sub.add_parser("compare", help="paired per-seed differences between two runs' episodes")
@@ -174,10 +219,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     table.add_argument("--seed", type=seed_arg, default=0, help="episode k uses seed + k")
     table.add_argument("--workers", type=int, default=1, help="parallel episodes (joblib; -1: all cores)")
     table.add_argument("--backend", default="loky", choices=BACKENDS, help="joblib backend, as for nav run")
-    table.add_argument("--out", default="runs/nav_table",
-                       help="summaries kept here; complete ones of this configuration and code are reused")
-    table.add_argument("--any-code", action="store_true",
-                       help="reuse complete summaries run by other code too (the report marks them)")
+    table.add_argument(
+        "--out",
+        default="runs/nav_table",
+        help="summaries kept here; complete ones of this configuration and code are reused",
+    )
+    table.add_argument(
+        "--any-code", action="store_true", help="reuse complete summaries run by other code too (the report marks them)"
+    )
     table.add_argument("--doc", default="docs/results/navigation.md", help="markdown report ('' for none)")
     table.add_argument("--json", action="store_true", help="print the summaries as JSON")
     table.set_defaults(func=_cmd_table)

@@ -15,31 +15,54 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from groupnav.integrations.rosbag import read_map, replay_bag, write_outputs
 
     prior_map = read_map(args.map)
-    result = replay_bag(args.bag, args.scan_topic, args.odom_topic, np.array(args.goal, float), prior_map,
-                        args.predictor, args.split, args.seed)
+    result = replay_bag(
+        args.bag,
+        args.scan_topic,
+        args.odom_topic,
+        np.array(args.goal, float),
+        prior_map,
+        args.predictor,
+        args.split,
+        args.seed,
+    )
     files = write_outputs(result, args.out)
     summary = {**result.summary, "map_segments": len(prior_map.segments), "files": [str(f) for f in files]}
     if args.json:
         print_json(summary)
         return 0
     figures = {k: v for k, v in summary.items() if k != "files"}
-    print(markdown_table(["replay", "value"], [[k, f"{v:.3g}" if isinstance(v, float) else v]
-                                              for k, v in figures.items()]))
+    print(
+        markdown_table(
+            ["replay", "value"], [[k, f"{v:.3g}" if isinstance(v, float) else v] for k, v in figures.items()]
+        )
+    )
     print(f"\nfiles in {args.out}: " + ", ".join(Path(f).name for f in files))
     return 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("replay", help="run perception, groups and the social planner on a ROS bag "
-                              "(needs groupnav[rosbags])")
+    p = subparsers.add_parser(
+        "replay", help="run perception, groups and the social planner on a ROS bag (needs groupnav[rosbags])"
+    )
     p.add_argument("bag", help="a ROS 1 .bag file or a ROS 2 bag folder")
     p.add_argument("--scan-topic", default="/scan", help="sensor_msgs/LaserScan topic (default /scan)")
     p.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry topic (default /odom)")
-    p.add_argument("--goal", type=number_arg(), nargs=2, metavar=("X", "Y"), required=True,
-                   help="the robot's goal in the odometry frame (m)")
-    p.add_argument("--map", help="prior map: a segments file (x1 y1 x2 y2 per line) or a scenario (TOML or "
-                   "built-in name); default none: every return is a person candidate")
-    p.add_argument("--predictor", default="group-navigan", help="the social planner's predictor (default group-navigan)")
+    p.add_argument(
+        "--goal",
+        type=number_arg(),
+        nargs=2,
+        metavar=("X", "Y"),
+        required=True,
+        help="the robot's goal in the odometry frame (m)",
+    )
+    p.add_argument(
+        "--map",
+        help="prior map: a segments file (x1 y1 x2 y2 per line) or a scenario (TOML or "
+        "built-in name); default none: every return is a person candidate",
+    )
+    p.add_argument(
+        "--predictor", default="group-navigan", help="the social planner's predictor (default group-navigan)"
+    )
     p.add_argument("--split", default="univ", help="whose shipped weights (default univ)")
     p.add_argument("--seed", type=seed_arg, default=0, help="the predictor's sampling seed")
     p.add_argument("--out", default="out/replay", help="folder for tracks.csv, plans.jsonl, summary.json")

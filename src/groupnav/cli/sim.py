@@ -22,8 +22,16 @@ from groupnav.perception.tracker import TrackerConfig
 from groupnav.report import markdown_table, print_json
 from groupnav.sim.lidar import LidarConfig
 from groupnav.sim.robot import drive_to_goal
-from groupnav.sim.scenario import (MAX_DURATION, MAX_SIDE, Scenario, builtin_names, check_steps, load_scenario,
-                                   place, random_scenario)
+from groupnav.sim.scenario import (
+    MAX_DURATION,
+    MAX_SIDE,
+    Scenario,
+    builtin_names,
+    check_steps,
+    load_scenario,
+    place,
+    random_scenario,
+)
 from groupnav.sim.track_eval import run_tracking_episode
 from groupnav.sim.world import PoseNoise, World
 
@@ -37,8 +45,11 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         if args.groups is None or args.group_size is None:
             raise GroupnavError("--scenario random needs --groups N and --group-size M")
         seed = args.seed if args.seed is not None else 0
-        scenario = (random_scenario(args.groups, args.group_size, seed=seed) if args.area is None
-                    else random_scenario(args.groups, args.group_size, seed=seed, area=(args.area[0], args.area[1])))
+        scenario = (
+            random_scenario(args.groups, args.group_size, seed=seed)
+            if args.area is None
+            else random_scenario(args.groups, args.group_size, seed=seed, area=(args.area[0], args.area[1]))
+        )
     else:
         if args.groups is not None or args.group_size is not None or args.area is not None:
             raise GroupnavError("--groups/--group-size/--area only apply to --scenario random")
@@ -50,15 +61,24 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenario", required=True,
-                   help=f"built-in name ({', '.join(builtin_names())}) or path to a TOML file")
+    p.add_argument(
+        "--scenario", required=True, help=f"built-in name ({', '.join(builtin_names())}) or path to a TOML file"
+    )
     p.add_argument("--seed", type=seed_arg, help="episode seed (default: the scenario's)")
     p.add_argument("--groups", type=int, help="number of groups (--scenario random)")
     p.add_argument("--group-size", type=int, help="people per group (--scenario random)")
-    p.add_argument("--area", type=number_arg(0.5, MAX_SIDE, low_open=True), nargs=2, metavar=("W", "H"),
-                   help="area width and height in m (--scenario random; default 20 10)")
-    p.add_argument("--duration", type=number_arg(0, MAX_DURATION, low_open=True),
-                   help="episode length in seconds (default: the scenario's)")
+    p.add_argument(
+        "--area",
+        type=number_arg(0.5, MAX_SIDE, low_open=True),
+        nargs=2,
+        metavar=("W", "H"),
+        help="area width and height in m (--scenario random; default 20 10)",
+    )
+    p.add_argument(
+        "--duration",
+        type=number_arg(0, MAX_DURATION, low_open=True),
+        help="episode length in seconds (default: the scenario's)",
+    )
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -162,8 +182,9 @@ def _cmd_track_eval(args: argparse.Namespace) -> int:
     lidar = LidarConfig(noise_std=args.range_noise, legs=args.legs)
     pose_noise = PoseNoise(xy_std=args.pose_xy_std, yaw_std_deg=args.pose_yaw_std_deg)
     world = World(scenario, lidar=lidar, pose_noise=pose_noise)
-    result = run_tracking_episode(world, Perception(world.prior_map(), detector, tracker), radius=args.radius,
-                                  threshold=args.threshold)
+    result = run_tracking_episode(
+        world, Perception(world.prior_map(), detector, tracker), radius=args.radius, threshold=args.threshold
+    )
     out = {"scenario": scenario.name, "seed": world.seed, **result}
     if args.json:
         print_json(out if args.details else {k: out[k] for k in TRACK_EVAL_KEYS})
@@ -193,20 +214,45 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     q = sub.add_parser("track-eval", help="MOTA/MOTP/ID switches of laser tracking in one episode")
     _add_scenario_args(q)
-    q.add_argument("--range-noise", type=float, default=LidarConfig.noise_std,
-                   help="lidar range noise std in m (default %(default)s)")
-    q.add_argument("--pose-xy-std", type=float, default=PoseNoise.xy_std,
-                   help="localisation error std per axis in m (default %(default)s)")
-    q.add_argument("--pose-yaw-std-deg", type=float, default=PoseNoise.yaw_std_deg,
-                   help="localisation heading error std in degrees (default %(default)s)")
-    q.add_argument("--legs", action="store_true", help="people appear to the lidar as two legs (the detector then pairs clusters within 0.45 m)")
-    q.add_argument("--radius", type=number_arg(0, low_open=True), default=10.0,
-                   help="evaluate pedestrians within this range (m)")
+    q.add_argument(
+        "--range-noise",
+        type=float,
+        default=LidarConfig.noise_std,
+        help="lidar range noise std in m (default %(default)s)",
+    )
+    q.add_argument(
+        "--pose-xy-std",
+        type=float,
+        default=PoseNoise.xy_std,
+        help="localisation error std per axis in m (default %(default)s)",
+    )
+    q.add_argument(
+        "--pose-yaw-std-deg",
+        type=float,
+        default=PoseNoise.yaw_std_deg,
+        help="localisation heading error std in degrees (default %(default)s)",
+    )
+    q.add_argument(
+        "--legs",
+        action="store_true",
+        help="people appear to the lidar as two legs (the detector then pairs clusters within 0.45 m)",
+    )
+    q.add_argument(
+        "--radius", type=number_arg(0, low_open=True), default=10.0, help="evaluate pedestrians within this range (m)"
+    )
     q.add_argument("--threshold", type=number_arg(0, low_open=True), default=0.5, help="match distance (m)")
-    q.add_argument("--details", action="store_true", help="with --json: add misses, false positives, counts and "
-                   "the detections' distance to the nearest true centre")
-    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE|detector.KEY=VALUE",
-                   help="override a numeric TrackerConfig field, e.g. companion_window=1.5, or a DetectorConfig "
-                   "one, e.g. detector.body_radius=0; repeatable")
+    q.add_argument(
+        "--details",
+        action="store_true",
+        help="with --json: add misses, false positives, counts and the detections' distance to the nearest true centre",
+    )
+    q.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE|detector.KEY=VALUE",
+        help="override a numeric TrackerConfig field, e.g. companion_window=1.5, or a DetectorConfig "
+        "one, e.g. detector.body_radius=0; repeatable",
+    )
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=_cmd_track_eval)

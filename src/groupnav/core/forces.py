@@ -34,8 +34,9 @@ class SocialForceParams:
     projection_iterations: int = 8
 
 
-def interaction_terms(ex: np.ndarray, ey: np.ndarray, dist: np.ndarray, dvx: np.ndarray, dvy: np.ndarray,
-                      p: SocialForceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def interaction_terms(
+    ex: np.ndarray, ey: np.ndarray, dist: np.ndarray, dvx: np.ndarray, dvy: np.ndarray, p: SocialForceParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The Moussaïd 2009 interaction of walker i with a body j, elementwise over any shape:
     ``e = (ex, ey)`` the unit vector from i to j, ``dist`` their centre distance and
     ``dv = v_i - v_j``. Returns the unit direction ``t`` (tx, ty) and the slow-down and signed

@@ -57,7 +57,9 @@ def part_files(eth_ucy: Path, part: str) -> list[Path]:
     folder = eth_ucy / PART_DIRS[part]
     files = sorted(folder.glob("*.txt"))
     if not files:
-        raise GroupnavError(f"no .txt trajectory files in {folder} (expected the Social GAN '{PART_DIRS[part]}' folder)")
+        raise GroupnavError(
+            f"no .txt trajectory files in {folder} (expected the Social GAN '{PART_DIRS[part]}' folder)"
+        )
     return files
 
 
@@ -73,7 +75,9 @@ def split_files(split: str, part: str, data_dir: str | os.PathLike | None = None
         chosen = [f for f in files if scene_of(f) in test_scenes]
         missing = sorted(set(test_scenes) - {scene_of(f) for f in chosen})
         if missing:
-            raise GroupnavError(f"split {split!r}: test file(s) {', '.join(m + '.txt' for m in missing)} missing from {eth_ucy / 'all_data'}")
+            raise GroupnavError(
+                f"split {split!r}: test file(s) {', '.join(m + '.txt' for m in missing)} missing from {eth_ucy / 'all_data'}"
+            )
         return chosen
     return [f for f in files if scene_of(f) not in test_scenes]
 

@@ -50,8 +50,9 @@ def _parse_line(path: Path, lineno: int, line: str) -> tuple[float, float, float
     if not all(math.isfinite(v) for v in values):
         raise DataFormatError(f"{path}:{lineno}: {expected} with finite values, got {line.strip()!r}")
     if abs(values[2]) > MAX_COORDINATE or abs(values[3]) > MAX_COORDINATE:
-        raise DataFormatError(f"{path}:{lineno}: {expected} with coordinates within ±{MAX_COORDINATE:g} m, got "
-                              f"{line.strip()!r}")
+        raise DataFormatError(
+            f"{path}:{lineno}: {expected} with coordinates within ±{MAX_COORDINATE:g} m, got {line.strip()!r}"
+        )
     return values  # type: ignore[return-value]
 
 

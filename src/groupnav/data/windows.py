@@ -11,9 +11,9 @@ as in Social GAN. Windows never span two files.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -80,7 +80,7 @@ class Windows:
     def future(self) -> np.ndarray:
         return self.traj[:, :, self.config.obs_len :]
 
-    def subset(self, index: np.ndarray | slice) -> "Windows":
+    def subset(self, index: np.ndarray | slice) -> Windows:
         """A selection of windows; padding is trimmed to the widest selected window."""
         mask = self.mask[index]
         width = max(int(mask.sum(axis=1).max(initial=0)), 1)

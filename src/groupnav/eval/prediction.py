@@ -23,7 +23,9 @@ from scipy.special import logsumexp
 
 REDUCTIONS = ("k1", "scene_min", "per_ped")
 KDE_LOG_DENSITY_FLOOR = -20.0  # Trajectron++'s lower bound on log p: one hopeless step costs at most 20 nats
-KDE_VARIANCE_FLOOR = 1e-6  # m², added to the kernel covariance: identical samples (a standing walker's CV-S) stay defined
+KDE_VARIANCE_FLOOR = (
+    1e-6  # m², added to the kernel covariance: identical samples (a standing walker's CV-S) stay defined
+)
 
 
 @dataclass
@@ -38,7 +40,7 @@ class ErrorSums:
     kde: float = 0.0
     kde_peds: int = 0
 
-    def __iadd__(self, other: "ErrorSums") -> "ErrorSums":
+    def __iadd__(self, other: ErrorSums) -> ErrorSums:
         self.peds += other.peds
         self.sequences += other.sequences
         for r in REDUCTIONS:
@@ -84,9 +86,7 @@ def error_sums(samples: np.ndarray, future: np.ndarray, mask: np.ndarray) -> Err
     return sums
 
 
-def kde_log_density(
-    samples: np.ndarray, future: np.ndarray, variance_floor: float = KDE_VARIANCE_FLOOR
-) -> np.ndarray:
+def kde_log_density(samples: np.ndarray, future: np.ndarray, variance_floor: float = KDE_VARIANCE_FLOOR) -> np.ndarray:
     """log p of the truth under a Gaussian KDE of the K samples, per pedestrian and step.
 
     ``samples`` (K, ..., 2), ``future`` (..., 2); returns (...). For each point the kernel

@@ -57,9 +57,7 @@ def predict_proba(
     positions = np.asarray(positions, dtype=float)
     valid = _valid_samples(positions, mask)
     config = model.feature_config if dt is None else replace(model.feature_config, dt=dt)
-    feats, selected, (rows, cols) = windows_pair_features(
-        positions, valid, config, max_distance=model.gate_distance
-    )
+    feats, selected, (rows, cols) = windows_pair_features(positions, valid, config, max_distance=model.gate_distance)
     p = np.zeros(selected.shape)
     p[selected] = model.predict_proba(feats.reshape(-1, feats.shape[-1]))
     n = positions.shape[-3]

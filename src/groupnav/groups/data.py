@@ -156,9 +156,7 @@ def load_sequence(folder: str | Path, name: str | None = None) -> LabelledSequen
     np.add.at(duplicate, (p_of_row, t_rows), 1)
     if np.any(duplicate > 1):
         p, t = np.argwhere(duplicate > 1)[0]
-        raise DataFormatError(
-            f"{obs_path}: pedestrian {kept_ids[p]} appears twice in frame {grid_frames[t]}"
-        )
+        raise DataFormatError(f"{obs_path}: pedestrian {kept_ids[p]} appears twice in frame {grid_frames[t]}")
     positions[p_of_row, t_rows] = xy[keep_row]
     velocities[p_of_row, t_rows] = vxy[keep_row]
 

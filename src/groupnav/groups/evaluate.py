@@ -38,8 +38,10 @@ class EvalConfig:
 
     def __post_init__(self) -> None:
         if not 0 <= self.threshold <= 1 or self.time_blocks < 2:
-            raise GroupnavError(f"groups: threshold must be a probability in [0, 1] and time_blocks at least 2, "
-                                f"got {self.threshold} and {self.time_blocks}")
+            raise GroupnavError(
+                f"groups: threshold must be a probability in [0, 1] and time_blocks at least 2, "
+                f"got {self.threshold} and {self.time_blocks}"
+            )
 
 
 def frame_partitions(
@@ -154,9 +156,7 @@ def predicted_fraction(seq: LabelledSequence, proba: np.ndarray, pf: PairFrames,
     return float(np.mean(share >= 0.5))
 
 
-def statistics(
-    sequences: dict[str, LabelledSequence], model: PairClassifier | None, threshold: float = 0.5
-) -> dict:
+def statistics(sequences: dict[str, LabelledSequence], model: PairClassifier | None, threshold: float = 0.5) -> dict:
     """Labelled and predicted group fractions per sequence (``model`` None: SPENCER)."""
     out = {}
     for name, seq in sequences.items():
@@ -169,4 +169,3 @@ def statistics(
             "excluded_nan_tracks": seq.excluded.get("nan_tracks", 0),
         }
     return out
-

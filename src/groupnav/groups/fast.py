@@ -70,7 +70,9 @@ def pair_proba(positions: np.ndarray, model: PairClassifier, dt: float | None = 
     if scored.any():
         if compiled:
             decision = np.empty(int(scored.sum()), np.float32)
-            kernels.rbf_decision(feats[scored], model.mean, model.scale, model._sv_t32, model._dual32, model.gamma, decision)
+            kernels.rbf_decision(
+                feats[scored], model.mean, model.scale, model._sv_t32, model._dual32, model.gamma, decision
+            )
             decision = decision.astype(float) + model.intercept
         else:
             decision = model.decision_function(feats[scored], exp=_exp)

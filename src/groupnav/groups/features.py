@@ -90,8 +90,14 @@ def pair_features(
         return np.where(m, np.moveaxis(a[..., k], -1, 0), 0.0)
 
     return time_major_features(
-        comp(pj, 0) - comp(pi, 0), comp(pj, 1) - comp(pi, 1),
-        comp(vi, 0), comp(vi, 1), comp(vj, 0), comp(vj, 1), m, config,
+        comp(pj, 0) - comp(pi, 0),
+        comp(pj, 1) - comp(pi, 1),
+        comp(vi, 0),
+        comp(vi, 1),
+        comp(vj, 0),
+        comp(vj, 1),
+        m,
+        config,
     )
 
 
@@ -131,7 +137,9 @@ def time_major_features(
     np.sqrt(ex * ex + ey * ey, out=dvel)
     wx, wy = ax + bx, ay + by
     walk_sq = wx * wx + wy * wy
-    np.multiply(walk_sq / (walk_sq + 4 * s0sq), np.abs(dx * wy - dy * wx) / np.maximum(dist * np.sqrt(walk_sq), 1e-9), out=side)
+    np.multiply(
+        walk_sq / (walk_sq + 4 * s0sq), np.abs(dx * wy - dy * wx) / np.maximum(dist * np.sqrt(walk_sq), 1e-9), out=side
+    )
     tt[...] = (np.arange(n_t) * config.dt).reshape((n_t,) + (1,) * (m.ndim - 1))
     means = np.einsum("qt...,t...->q...", q, w)
     mean_d, mean_t = means[0], means[8]

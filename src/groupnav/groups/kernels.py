@@ -69,8 +69,13 @@ if AVAILABLE:
         """out[q] ← Σ_s dual[s] · exp(−γ‖z_q − sv_s‖²) with z the standardised features; sv_t
         (F, S) float32, feature-major, so the loop over support vectors runs in SIMD."""
         n_f, n_s = sv_t.shape
-        if features.shape[1] != n_f or mean.shape[0] != n_f or scale.shape[0] != n_f or dual.shape[0] != n_s \
-                or out.shape[0] != features.shape[0]:
+        if (
+            features.shape[1] != n_f
+            or mean.shape[0] != n_f
+            or scale.shape[0] != n_f
+            or dual.shape[0] != n_s
+            or out.shape[0] != features.shape[0]
+        ):
             raise ValueError("rbf_decision: array shapes do not fit")
         z = np.empty(n_f, np.float32)
         acc = np.empty(n_s, np.float32)

@@ -13,8 +13,13 @@ import numpy as np
 from groupnav.groups.data import LabelledSequence
 
 # Social GAN scene (file stem) → labelled sequence
-SCENE_SEQUENCE = {"biwi_eth": "eth", "biwi_hotel": "hotel", "crowds_zara01": "zara01",
-                  "crowds_zara02": "zara02", "students003": "students03"}
+SCENE_SEQUENCE = {
+    "biwi_eth": "eth",
+    "biwi_hotel": "hotel",
+    "crowds_zara01": "zara01",
+    "crowds_zara02": "zara02",
+    "students003": "students03",
+}
 MATCH_FRAMES = 15  # video frames: 1.5 Social GAN steps, which absorbs the two sources' sampling phases
 
 
@@ -42,8 +47,11 @@ def window_group_ids(windows, sequences: dict[str, LabelledSequence]) -> tuple[n
         seq_first = np.where(seq.present, seq.frames[None, :], np.iinfo(int).max).min(1)
         seq_last = np.where(seq.present, seq.frames[None, :], -1).max(1)
         where = np.searchsorted(seq.ids, ids).clip(max=len(seq.ids) - 1)
-        matched = (seq.ids[where] == ids) & (np.abs(seq_first[where] - first) <= MATCH_FRAMES) \
+        matched = (
+            (seq.ids[where] == ids)
+            & (np.abs(seq_first[where] - first) <= MATCH_FRAMES)
             & (np.abs(seq_last[where] - last) <= MATCH_FRAMES)
+        )
         file_group = np.where(matched, np.where(seq.group[where] >= 0, seq.group[where] + offset, -1), -1)
         slots = (windows.file_index == f)[:, None] & windows.mask
         k = np.searchsorted(ids, windows.ped_ids[slots].astype(int))

@@ -10,9 +10,10 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from scipy.special import expit
@@ -90,8 +91,9 @@ class PairClassifier:
         """Write atomically (temporary file, then rename): an interrupted save leaves no half model."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        meta = dict(self.meta, format_version=FORMAT_VERSION, kernel=self.kernel,
-                    feature_names=list(self.feature_names))
+        meta = dict(
+            self.meta, format_version=FORMAT_VERSION, kernel=self.kernel, feature_names=list(self.feature_names)
+        )
         arrays: dict[str, Any] = {name: np.asarray(getattr(self, name), dtype=float) for name in _ARRAYS}
         scalars: dict[str, Any] = {name: np.float64(getattr(self, name)) for name in _SCALARS}
         fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
@@ -106,7 +108,7 @@ class PairClassifier:
         return path
 
     @classmethod
-    def load(cls, path: str | Path) -> "PairClassifier":
+    def load(cls, path: str | Path) -> PairClassifier:
         """Read a model saved by ``save``; any missing or inconsistent field is a clear error."""
         path = Path(path)
         if not path.is_file():
@@ -176,6 +178,8 @@ def split_model(split: str) -> PairClassifier:
     path = split_model_path(split)
     model = _shipped(path)
     if model.meta.get("left_out") != SPLIT_SEQUENCE[split]:
-        raise GroupnavError(f"{path}: trained on {model.meta.get('trained_on')}, not leaving out "
-                            f"{SPLIT_SEQUENCE[split]} (the test scene of split {split!r})")
+        raise GroupnavError(
+            f"{path}: trained on {model.meta.get('trained_on')}, not leaving out "
+            f"{SPLIT_SEQUENCE[split]} (the test scene of split {split!r})"
+        )
     return model

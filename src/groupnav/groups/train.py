@@ -49,16 +49,22 @@ class TrainConfig:
 
 
 def subsample(
-    features: list[np.ndarray], labels: list[np.ndarray], n: int, share: float | None,
-    gate: float, rng: np.random.Generator,
+    features: list[np.ndarray],
+    labels: list[np.ndarray],
+    n: int,
+    share: float | None,
+    gate: float,
+    rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gated pairs drawn evenly from each part (``share`` of positives, or the natural mix
     when None); returns (X, y, part index)."""
     per_part = n // len(features)
     if per_part < 1 or (share is not None and not 1 <= round(per_part * share) < per_part):
         least = len(features) * (2 if share is None else max(2, math.ceil(0.5 / min(share, 1 - share))))
-        raise GroupnavError(f"{n} pairs over {len(features)} sequences leave none of a class in some sequence"
-                            f"{'' if share is None else f' at a same-group share of {share}'}: use at least {least}")
+        raise GroupnavError(
+            f"{n} pairs over {len(features)} sequences leave none of a class in some sequence"
+            f"{'' if share is None else f' at a same-group share of {share}'}: use at least {least}"
+        )
     xs, ys, parts = [], [], []
     for k, (x, y) in enumerate(zip(features, labels)):
         inside = x[:, 0] <= gate
@@ -66,10 +72,12 @@ def subsample(
             pick = _draw(rng, np.flatnonzero(inside), per_part)
         else:
             n_pos = round(per_part * share)
-            pick = np.concatenate([
-                _draw(rng, np.flatnonzero(inside & y), n_pos),
-                _draw(rng, np.flatnonzero(inside & ~y), per_part - n_pos),
-            ])
+            pick = np.concatenate(
+                [
+                    _draw(rng, np.flatnonzero(inside & y), n_pos),
+                    _draw(rng, np.flatnonzero(inside & ~y), per_part - n_pos),
+                ]
+            )
         xs.append(x[pick])
         ys.append(y[pick])
         parts.append(np.full(len(pick), k))
@@ -99,11 +107,10 @@ def fit_classifier(
     if not any(y.any() for y in labels) or all(y.all() for y in labels):
         raise GroupnavError("training pairs hold only one class; need grouped and ungrouped pairs")
     rng = np.random.default_rng(config.seed)
-    Xv, yv, part_v = subsample(
-        features, labels, config.n_validation * len(features), None, config.gate_distance, rng
-    )
-    samples = {s: subsample(features, labels, config.n_pairs, s, config.gate_distance, rng)
-               for s in config.positive_shares}
+    Xv, yv, part_v = subsample(features, labels, config.n_validation * len(features), None, config.gate_distance, rng)
+    samples = {
+        s: subsample(features, labels, config.n_pairs, s, config.gate_distance, rng) for s in config.positive_shares
+    }
     scores = {}
     for share, (X, y, part) in samples.items():
         for C in config.C_grid:

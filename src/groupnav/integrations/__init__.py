@@ -19,5 +19,6 @@ def require(module: str, extra: str) -> ModuleType:
     try:
         return importlib.import_module(module)
     except ModuleNotFoundError as exc:
-        raise GroupnavError(f"this needs the optional package {exc.name!r}, which is not installed: "
-                            f"pip install 'groupnav[{extra}]'") from None
+        raise GroupnavError(
+            f"this needs the optional package {exc.name!r}, which is not installed: pip install 'groupnav[{extra}]'"
+        ) from None

@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from groupnav.core.motion import Command
 from groupnav.errors import check_ranges
 from groupnav.integrations import require
 from groupnav.nav.stack import NavigationStack
 from groupnav.perception.types import Track
-from groupnav.core.motion import Command
 from groupnav.sim.scenario import Scenario, load_scenario
 from groupnav.sim.world import World
 
@@ -64,8 +64,13 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
 
     metadata = {"render_modes": [], "render_fps": 10}
 
-    def __init__(self, scenario: str | Scenario = "paper-6groups", max_tracks: int = 20,
-                 reward: RewardConfig = RewardConfig(), render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        scenario: str | Scenario = "paper-6groups",
+        max_tracks: int = 20,
+        reward: RewardConfig = RewardConfig(),
+        render_mode: str | None = None,
+    ) -> None:
         self.scenario = load_scenario(scenario) if isinstance(scenario, str) else scenario
         self.max_tracks = int(max_tracks)
         self.reward_config = reward
@@ -78,14 +83,20 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
         low = np.array([-MARGIN, -MARGIN, -math.pi, 0.0, -lim.max_yaw_rate, -reach, -reach], np.float32)
         high = np.array([w + MARGIN, h + MARGIN, math.pi, lim.max_speed, lim.max_yaw_rate, reach, reach], np.float32)
         track = np.array([reach, reach, MAX_TRACK_SPEED, MAX_TRACK_SPEED], np.float32)
-        self.observation_space = spaces.Dict({
-            "robot": spaces.Box(low, high, dtype=np.float32),
-            "tracks": spaces.Box(np.tile(-track, (self.max_tracks, 1)), np.tile(track, (self.max_tracks, 1)),
-                                 dtype=np.float32),
-            "tracks_mask": spaces.MultiBinary(self.max_tracks),
-        })
-        self.action_space = spaces.Box(np.array([0.0, -lim.max_yaw_rate], np.float32),
-                                       np.array([lim.max_speed, lim.max_yaw_rate], np.float32), dtype=np.float32)
+        self.observation_space = spaces.Dict(
+            {
+                "robot": spaces.Box(low, high, dtype=np.float32),
+                "tracks": spaces.Box(
+                    np.tile(-track, (self.max_tracks, 1)), np.tile(track, (self.max_tracks, 1)), dtype=np.float32
+                ),
+                "tracks_mask": spaces.MultiBinary(self.max_tracks),
+            }
+        )
+        self.action_space = spaces.Box(
+            np.array([0.0, -lim.max_yaw_rate], np.float32),
+            np.array([lim.max_speed, lim.max_yaw_rate], np.float32),
+            dtype=np.float32,
+        )
         self.world: World | None = None
         self.stack: NavigationStack | None = None  # its perception makes the observations
 
@@ -140,11 +151,15 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
         robot = np.array([pose[0], pose[1], yaw, world.robot.v, world.robot.omega, goal[0], goal[1]])
         features, mask = self._track_features(tracks, pose[:2], to_robot)
         box = self.observation_space
-        return {"robot": np.clip(robot.astype(np.float32), box["robot"].low, box["robot"].high),
-                "tracks": np.clip(features.astype(np.float32), box["tracks"].low, box["tracks"].high),
-                "tracks_mask": mask}
+        return {
+            "robot": np.clip(robot.astype(np.float32), box["robot"].low, box["robot"].high),
+            "tracks": np.clip(features.astype(np.float32), box["tracks"].low, box["tracks"].high),
+            "tracks_mask": mask,
+        }
 
-    def _track_features(self, tracks: list[Track], here: np.ndarray, to_robot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _track_features(
+        self, tracks: list[Track], here: np.ndarray, to_robot: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(max_tracks, 4): each track's position and velocity in the robot frame, nearest first."""
         features = np.zeros((self.max_tracks, 4))
         mask = np.zeros(self.max_tracks, np.int8)

@@ -14,17 +14,16 @@ from __future__ import annotations
 import csv
 import json
 import math
-import time
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator
 
 import numpy as np
 import torch
 
 from groupnav.atomic import atomic_open, write_text
-from groupnav.errors import DataFormatError, GroupnavError
 from groupnav.core.motion import RobotLimits
+from groupnav.errors import DataFormatError, GroupnavError
 from groupnav.integrations import require
 from groupnav.nav.planners import StackConfig
 from groupnav.nav.stack import NavigationStack
@@ -142,9 +141,16 @@ class ReplayResult:
     summary: dict = field(default_factory=dict)
 
 
-def replay_scans(scans: Iterable[Scan], prior_map: PriorMap, goal: np.ndarray, predictor: str = "group-navigan",
-                 split: str = "univ", seed: int = 0, config: SocialPlannerConfig | None = None,
-                 dt: float = 0.1) -> ReplayResult:
+def replay_scans(
+    scans: Iterable[Scan],
+    prior_map: PriorMap,
+    goal: np.ndarray,
+    predictor: str = "group-navigan",
+    split: str = "univ",
+    seed: int = 0,
+    config: SocialPlannerConfig | None = None,
+    dt: float = 0.1,
+) -> ReplayResult:
     """The navigation stack of the ``group-navigan`` planner, on ``predictor``, on every scan
     in stamp order (the robot's history from the scans' poses), as in the navigation loop;
     ``dt`` (s) is the scan period the local planner's follower assumes. Torch runs on one
@@ -153,8 +159,14 @@ def replay_scans(scans: Iterable[Scan], prior_map: PriorMap, goal: np.ndarray, p
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        stack = NavigationStack(prior_map, RobotLimits(), dt, StackConfig("group-navigan", split, social=config),
-                                seed, build_predictor(predictor, split))
+        stack = NavigationStack(
+            prior_map,
+            RobotLimits(),
+            dt,
+            StackConfig("group-navigan", split, social=config),
+            seed,
+            build_predictor(predictor, split),
+        )
         return _replay(scans, stack, np.asarray(goal, float))
     finally:
         torch.set_num_threads(threads)
@@ -174,16 +186,23 @@ def _replay(scans: Iterable[Scan], stack: NavigationStack, goal: np.ndarray) -> 
             members: dict[int, list[int]] = {}
             for track_id, g in groups.items():
                 members.setdefault(g, []).append(track_id)
-            result.plans.append({
-                "stamp": scan.stamp, "robot": scan.pose.tolist(), "waypoint": plan.position.tolist(),
-                "source": plan.source,
-                "predicted_path": None if plan.predicted_path is None else plan.predicted_path.tolist(),
-                "groups": [sorted(m) for _, m in sorted(members.items())],
-                "command": {"v": out.command.v, "omega": out.command.omega}})
+            result.plans.append(
+                {
+                    "stamp": scan.stamp,
+                    "robot": scan.pose.tolist(),
+                    "waypoint": plan.position.tolist(),
+                    "source": plan.source,
+                    "predicted_path": None if plan.predicted_path is None else plan.predicted_path.tolist(),
+                    "groups": [sorted(m) for _, m in sorted(members.items())],
+                    "command": {"v": out.command.v, "omega": out.command.omega},
+                }
+            )
         for k, v in out.timings.items():
             cost[k] += v
-        result.tracks += [(scan.stamp, tr.id, *tr.position.tolist(), *tr.velocity.tolist(), groups.get(tr.id, -1))
-                          for tr in out.tracks]
+        result.tracks += [
+            (scan.stamp, tr.id, *tr.position.tolist(), *tr.velocity.tolist(), groups.get(tr.id, -1))
+            for tr in out.tracks
+        ]
         ids.update(tr.id for tr in out.tracks)
         counts.append(len(out.tracks))
         stamps.append(scan.stamp)
@@ -206,8 +225,16 @@ def _replay(scans: Iterable[Scan], stack: NavigationStack, goal: np.ndarray) -> 
     return result
 
 
-def replay_bag(bag: str | Path, scan_topic: str, odom_topic: str, goal: np.ndarray, prior_map: PriorMap,
-               predictor: str = "group-navigan", split: str = "univ", seed: int = 0) -> ReplayResult:
+def replay_bag(
+    bag: str | Path,
+    scan_topic: str,
+    odom_topic: str,
+    goal: np.ndarray,
+    prior_map: PriorMap,
+    predictor: str = "group-navigan",
+    split: str = "univ",
+    seed: int = 0,
+) -> ReplayResult:
     """:func:`replay_scans` on the scans of a ROS 1 or ROS 2 bag, posed by its odometry."""
     highlevel = require("rosbags.highlevel", "rosbags")
     typesys = require("rosbags.typesys", "rosbags")
@@ -224,9 +251,18 @@ def replay_bag(bag: str | Path, scan_topic: str, odom_topic: str, goal: np.ndarr
             result = replay_scans(_scans(reader, scan_conns, odom, stats), prior_map, goal, predictor, split, seed)
     except (highlevel.AnyReaderError, UnicodeDecodeError) as exc:  # random bytes fail to decode as the header
         raise GroupnavError(f"{bag}: not a readable ROS bag: {' '.join(str(exc).split())}") from None
-    result.summary = {"bag": str(bag), "format": stats.format, "scan_topic": scan_topic, "odom_topic": odom_topic,
-                      "scans": stats.scans, "scans_without_pose": stats.scans_without_pose,
-                      "odometry": stats.odometry, "predictor": predictor, "split": split, **result.summary}
+    result.summary = {
+        "bag": str(bag),
+        "format": stats.format,
+        "scan_topic": scan_topic,
+        "odom_topic": odom_topic,
+        "scans": stats.scans,
+        "scans_without_pose": stats.scans_without_pose,
+        "odometry": stats.odometry,
+        "predictor": predictor,
+        "split": split,
+        **result.summary,
+    }
     return result
 
 

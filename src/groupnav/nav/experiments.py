@@ -57,8 +57,12 @@ def _episode(scenario: Scenario, seed: int, config: NavConfig) -> dict:
         result = run_episode(scenario, seed, config)
         return {"seed": seed, "status": "ok", "metrics": result.metrics, "timing_ms": result.timing}
     except Exception as exc:  # keep the sweep going; the record says what broke
-        return {"seed": seed, "status": "failed", "error": f"{type(exc).__name__}: {exc}",
-                "traceback": traceback.format_exc(limit=5)}
+        return {
+            "seed": seed,
+            "status": "failed",
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(limit=5),
+        }
 
 
 def summarise(records: list[dict]) -> dict:
@@ -130,8 +134,9 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
     except OSError as exc:
-        raise GroupnavError(f"RAY_ADDRESS={address}: cannot reach a Ray cluster there "
-                            f"({exc.strerror or type(exc).__name__})") from None
+        raise GroupnavError(
+            f"RAY_ADDRESS={address}: cannot reach a Ray cluster there ({exc.strerror or type(exc).__name__})"
+        ) from None
 
 
 def _changed(config) -> dict:
@@ -167,8 +172,11 @@ def fingerprint(scenario: Scenario, config: NavConfig) -> str:
     the navigation configuration (what differs from the defaults), the planner's own local
     planner filled in, and the bytes of the predictor's weights (shipped or given) where it
     has any. Two runs with the same fingerprint differ only if the code does (`code_digest`)."""
-    filled = replace(config, local=config.local or planner_local_config(config.planner),
-                     social=config.social or planner_social_config(config.planner))
+    filled = replace(
+        config,
+        local=config.local or planner_local_config(config.planner),
+        social=config.social or planner_social_config(config.planner),
+    )
     parts: dict[str, Any] = {"scenario": asdict(scenario), "nav": _changed(filled)}
     predictor = planner_entry(config.planner).predictor
     if predictor is not None:
@@ -213,24 +221,46 @@ def _done_records(path: Path, stamp: dict, seeds: list[int]) -> list[dict]:
         except json.JSONDecodeError:
             damaged += 1
             continue
-        if (isinstance(record, dict) and record.get("run") == stamp and type(record.get("seed")) is int
-                and record["seed"] in wanted and (record.get("status") == "failed" or record.get("status") == "ok"
-                and isinstance(record.get("metrics"), dict) and set(SUMMARY_KEYS.values()) <= set(record["metrics"]))):
+        if (
+            isinstance(record, dict)
+            and record.get("run") == stamp
+            and type(record.get("seed")) is int
+            and record["seed"] in wanted
+            and (
+                record.get("status") == "failed"
+                or record.get("status") == "ok"
+                and isinstance(record.get("metrics"), dict)
+                and set(SUMMARY_KEYS.values()) <= set(record["metrics"])
+            )
+        ):
             done[record["seed"]] = record
         else:
             other += 1
     if damaged:
-        print(f"groupnav: note: {path}: {damaged} damaged line(s) (an interrupted write); their episodes run "
-              "again", file=sys.stderr)
+        print(
+            f"groupnav: note: {path}: {damaged} damaged line(s) (an interrupted write); their episodes run again",
+            file=sys.stderr,
+        )
     if other:
-        print(f"groupnav: note: {path}: {other} record(s) of another configuration, code or seed range "
-              "replaced by this run's", file=sys.stderr)
+        print(
+            f"groupnav: note: {path}: {other} record(s) of another configuration, code or seed range "
+            "replaced by this run's",
+            file=sys.stderr,
+        )
     return [done[s] for s in seeds if s in done]
 
 
-def run_experiment(scenario: Scenario, planner: str, episodes: int, seed: int = 0, workers: int = 1,
-                   out: str | Path | None = None, progress: bool = True, config: NavConfig | None = None,
-                   backend: str = "loky") -> dict:
+def run_experiment(
+    scenario: Scenario,
+    planner: str,
+    episodes: int,
+    seed: int = 0,
+    workers: int = 1,
+    out: str | Path | None = None,
+    progress: bool = True,
+    config: NavConfig | None = None,
+    backend: str = "loky",
+) -> dict:
     """``workers`` episodes at a time on the joblib ``backend`` (``workers`` -1: all cores,
     or all of a Ray cluster's). With ``out``, each episode's record is appended to
     ``<scenario>_<planner>_episodes.jsonl`` as it ends, and a run interrupted before its
@@ -307,8 +337,10 @@ def load_episodes(path: str | Path) -> dict[int, dict]:
                 continue
             metrics = {k: None if v is None else float(v) for k, v in record["metrics"].items()}
         except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise GroupnavError(f"{where}: expected an episode record with seed, status and numeric "
-                                f"metrics ({type(exc).__name__}: {exc})") from None
+            raise GroupnavError(
+                f"{where}: expected an episode record with seed, status and numeric "
+                f"metrics ({type(exc).__name__}: {exc})"
+            ) from None
         if seed in episodes:
             raise GroupnavError(f"{where}: seed {seed} appears twice: one run per file")
         episodes[seed] = metrics
@@ -339,9 +371,17 @@ def paired_comparison(a: dict[int, dict], b: dict[int, dict]) -> dict:
         raise GroupnavError("the two runs share no seed: compare runs of the same seeds")
     out: dict[str, Any] = {"seeds": len(seeds), "metrics": {}}
     for key, source in SUMMARY_KEYS.items():
-        pairs = [(a[s][source], b[s][source]) for s in seeds  # floats or None (load_episodes)
-                 if a[s].get(source) is not None and b[s].get(source) is not None]
+        pairs = [
+            (a[s][source], b[s][source])
+            for s in seeds  # floats or None (load_episodes)
+            if a[s].get(source) is not None and b[s].get(source) is not None
+        ]
         diff = mean_ci95([y - x for x, y in pairs])
-        out["metrics"][key] = {"a": mean_ci95([x for x, _ in pairs])["mean"], "b": mean_ci95([y for _, y in pairs])["mean"],
-                               "diff": diff["mean"], "ci95": diff["ci95"], "n": len(pairs)}
+        out["metrics"][key] = {
+            "a": mean_ci95([x for x, _ in pairs])["mean"],
+            "b": mean_ci95([y for _, y in pairs])["mean"],
+            "diff": diff["mean"],
+            "ci95": diff["ci95"],
+            "n": len(pairs),
+        }
     return out

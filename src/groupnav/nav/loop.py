@@ -9,9 +9,8 @@ oracle ablations, which say so in their name).
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
 import torch
@@ -19,7 +18,7 @@ import torch
 from groupnav.core.motion import Command
 from groupnav.errors import GroupnavError
 from groupnav.eval.navigation import EpisodeTrace, episode_metrics
-from groupnav.nav.planners import PLANNERS, StackConfig
+from groupnav.nav.planners import StackConfig
 from groupnav.nav.stack import NavigationStack, StepOutput, Truth
 from groupnav.perception.types import Scan, Track
 from groupnav.planning.social import HISTORY, STEP, Waypoint
@@ -115,8 +114,10 @@ def oracle_tracks(records: list[GroundTruth], dt: float) -> list[Track]:
     first = np.minimum(HISTORY - valid, HISTORY - 1)  # rows before a walker's first sighting repeat it
     rows = np.maximum(np.arange(HISTORY)[None], first[:, None])
     history = np.take_along_axis(history, rows[..., None], axis=1)
-    return [Track(int(i), now.t, p, v, np.zeros((2, 2)), h, int(n), float(n) * STEP, 0)
-            for i, p, v, h, n in zip(now.ids, now.positions, now.velocities, history, valid)]
+    return [
+        Track(int(i), now.t, p, v, np.zeros((2, 2)), h, int(n), float(n) * STEP, 0)
+        for i, p, v, h, n in zip(now.ids, now.positions, now.velocities, history, valid)
+    ]
 
 
 def _trace(records: list, dt: float, robot_radius: float, goal: np.ndarray) -> EpisodeTrace:
@@ -133,8 +134,9 @@ def _trace(records: list, dt: float, robot_radius: float, goal: np.ndarray) -> E
     return EpisodeTrace(dt, robot, robot_radius, goal, xy, radius, group)
 
 
-def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, initial: np.ndarray,
-                    robot_xy: np.ndarray) -> np.ndarray:
+def _counterfactual(
+    scenario: Scenario, seed: int, steps: int, ids: np.ndarray, initial: np.ndarray, robot_xy: np.ndarray
+) -> np.ndarray:
     """Pedestrian positions (steps, N, 2) of the same seeded episode with the robot invisible.
 
     Respawns keep clear of where the robot was (``robot_xy`` (steps, 2)) as in the real run,
@@ -143,8 +145,9 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
     are compared: a respawned walker gets a new id in order of arrival, which differs once
     the robot has changed who arrives first.
     """
-    world = World(replace(scenario, robot=replace(scenario.robot, visible=False)), seed=seed,
-                  respawn_ghost=robot_xy[1:])
+    world = World(
+        replace(scenario, robot=replace(scenario.robot, visible=False)), seed=seed, respawn_ghost=robot_xy[1:]
+    )
     compared = np.intersect1d(ids, initial)
     xy = np.full((steps, len(ids), 2), np.nan)
     for t in range(steps):
@@ -155,8 +158,9 @@ def _counterfactual(scenario: Scenario, seed: int, steps: int, ids: np.ndarray, 
     return xy
 
 
-def _branch_ends(branches: list[tuple[int, World]], window: int, last: int, ids: np.ndarray,
-                 robot_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _branch_ends(
+    branches: list[tuple[int, World]], window: int, last: int, ids: np.ndarray, robot_xy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Runs each branch (the step it starts at, a copy of the world then) on for ``window``
     steps, or to step ``last``, with the robot invisible (respawns keeping clear of where it
     was, as in ``_counterfactual``): the steps they end at (B,) and the positions there of
@@ -182,9 +186,16 @@ def _branch_ends(branches: list[tuple[int, World]], window: int, last: int, ids:
     return np.array(ends, int), np.array(xy, float).reshape(len(ends), len(ids), 2)
 
 
-def score_records(scenario: Scenario, seed: int, records: list[GroundTruth], robot_radius: float, goal: np.ndarray,
-                  counterfactual: bool = True, branches: Sequence[tuple[int, World]] = (), window: int = 0
-                  ) -> tuple[EpisodeTrace, dict]:
+def score_records(
+    scenario: Scenario,
+    seed: int,
+    records: list[GroundTruth],
+    robot_radius: float,
+    goal: np.ndarray,
+    counterfactual: bool = True,
+    branches: Sequence[tuple[int, World]] = (),
+    window: int = 0,
+) -> tuple[EpisodeTrace, dict]:
     """The trace of an episode's ground truth (one record per step) and its metrics, with the
     robot-free counterfactual of the same seed unless ``counterfactual`` is false, and the
     windowed disturbance when ``branches`` (step, copy of the world then) are given, each run
@@ -192,16 +203,21 @@ def score_records(scenario: Scenario, seed: int, records: list[GroundTruth], rob
     trace = _trace(records, scenario.dt, robot_radius, goal)
     ids = np.unique(np.concatenate([r.ids for r in records])) if records else np.zeros(0, int)
     if counterfactual:
-        trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids,
-                                                     trace.robot_xy)
+        trace.counterfactual_ped_xy = _counterfactual(scenario, seed, len(records), ids, records[0].ids, trace.robot_xy)
     if branches:
-        trace.branch_end, trace.branch_ped_xy = _branch_ends(list(branches), window, len(records) - 1, ids,
-                                                             trace.robot_xy)
+        trace.branch_end, trace.branch_ped_xy = _branch_ends(
+            list(branches), window, len(records) - 1, ids, trace.robot_xy
+        )
     return trace, episode_metrics(trace)
 
 
-def run_episode(scenario: Scenario, seed: int, config: NavConfig = NavConfig(),
-                on_step: Callable[[StepRecord], None] | None = None, predictor=None) -> EpisodeResult:
+def run_episode(
+    scenario: Scenario,
+    seed: int,
+    config: NavConfig = NavConfig(),
+    on_step: Callable[[StepRecord], None] | None = None,
+    predictor=None,
+) -> EpisodeResult:
     """One episode; ``on_step`` receives a :class:`StepRecord` every simulator step;
     ``predictor`` (already loaded) replaces the one the config names. The stack runs on
     one thread, as on the robot's one core (the small per-cycle tensors only lose from
@@ -247,8 +263,9 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step, pred
             waypoints.append(out.waypoint)
             followed.append(followed[-1])
             break
-    trace, metrics = score_records(scenario, seed, records, world.robot.limits.radius, goal, config.counterfactual,
-                                   branches, window)
+    trace, metrics = score_records(
+        scenario, seed, records, world.robot.limits.radius, goal, config.counterfactual, branches, window
+    )
     timing = {k: 1e3 * v / max(steps, 1) for k, v in cost.items()}
     timing["stack_ms_per_step"] = sum(timing.values())
     timing["stack_ms_median"] = 1e3 * float(np.median(per_step)) if per_step else 0.0

@@ -9,8 +9,9 @@ cadence. Waypoint planners run every ``period`` s and the local planner every st
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Callable, Protocol, TypeVar
+from typing import Protocol, TypeVar
 
 import numpy as np
 
@@ -130,9 +131,12 @@ class WaypointController:
         t1 = time.perf_counter()
         pose, local, plan = view.pose, self.local, self.plan
         timed = local.config.time_aware is not None  # it sees where people and groups walk
-        path = local.plan(obstacle_points(view.scan, plan, pose, local), pose.to_robot(waypoint),
-                          people_in_robot_frame(view.tracks, pose) if timed else None,
-                          group_rows(plan, view.tracks) if timed else None)
+        path = local.plan(
+            obstacle_points(view.scan, plan, pose, local),
+            pose.to_robot(waypoint),
+            people_in_robot_frame(view.tracks, pose) if timed else None,
+            group_rows(plan, view.tracks) if timed else None,
+        )
         command = local.follow(path, pose.to_robot(view.goal), self.dt, None if plan is None else plan.speed_limit)
         local_path = None if path.path is None else pose.to_map(path.path)
         return Decision(command, np.asarray(waypoint, float), plan, local_path, t1 - t0)
@@ -154,8 +158,10 @@ def people_in_robot_frame(tracks: list[Track], pose: Pose2D) -> tuple[np.ndarray
     """The tracks' positions and velocities (K, 2) each, robot frame."""
     if not tracks:
         return np.zeros((0, 2)), np.zeros((0, 2))
-    return (pose.to_robot(np.array([t.position for t in tracks], float)),
-            pose.rotate_to_robot(np.array([t.velocity for t in tracks], float)))
+    return (
+        pose.to_robot(np.array([t.position for t in tracks], float)),
+        pose.rotate_to_robot(np.array([t.velocity for t in tracks], float)),
+    )
 
 
 def group_rows(plan: Waypoint | None, tracks: list[Track]) -> np.ndarray | None:
@@ -213,12 +219,14 @@ def _social(config, prior_map, limits, dt, seed, predictor) -> Controller:
 
 
 def _least_force(config, prior_map, limits, dt, seed, predictor) -> Controller:
-    return WaypointController(_local(config), dt,
-                              LeastForceSource(SpaceTimePlanner(prior_map, limits.radius, config.spacetime)))
+    return WaypointController(
+        _local(config), dt, LeastForceSource(SpaceTimePlanner(prior_map, limits.radius, config.spacetime))
+    )
 
 
 def classical(name: str) -> Factory:
     """The factory of the classical robot ``CONTROLLERS[name]``."""
+
     def build(config, prior_map, limits, dt, seed, predictor) -> Controller:
         return ClassicalController(CONTROLLERS[name](prior_map, limits, dt))
 
@@ -285,10 +293,15 @@ def with_overrides(config: _Config, values: dict[str, dict]) -> _Config:
         local = replace(config.local or planner_local_config(name), **values.get("local", {}))
         if timed:
             if local.time_aware is None:
-                raise GroupnavError(f"--set timed.*: planner {name!r} drives with CMU's local planner, which has no "
-                                    "time-aware part (direct-timed is direct with it)")
+                raise GroupnavError(
+                    f"--set timed.*: planner {name!r} drives with CMU's local planner, which has no "
+                    "time-aware part (direct-timed is direct with it)"
+                )
             local = replace(local, time_aware=replace(local.time_aware, **timed))
-    return replace(config, local=local,
-                   social=replace(config.social or planner_social_config(name), **social) if social else config.social,
-                   spacetime=replace(config.spacetime, **values.get("spacetime", {})),
-                   detector=replace(config.detector, **values.get("detector", {})))
+    return replace(
+        config,
+        local=local,
+        social=replace(config.social or planner_social_config(name), **social) if social else config.social,
+        spacetime=replace(config.spacetime, **values.get("spacetime", {})),
+        detector=replace(config.detector, **values.get("detector", {})),
+    )

@@ -59,8 +59,15 @@ class StepOutput:
 class NavigationStack:
     """Perception and one planner; :meth:`step` once per scan, in stamp order."""
 
-    def __init__(self, prior_map: PriorMap, limits: RobotLimits, dt: float, config: StackConfig = StackConfig(),
-                 seed: int = 0, predictor: Predictor | None = None) -> None:
+    def __init__(
+        self,
+        prior_map: PriorMap,
+        limits: RobotLimits,
+        dt: float,
+        config: StackConfig = StackConfig(),
+        seed: int = 0,
+        predictor: Predictor | None = None,
+    ) -> None:
         """``dt`` (s) is the time one command is applied (the scan period); ``seed`` seeds the
         planner's sampling; ``predictor`` replaces the one the config names (already loaded)."""
         self.config = config
@@ -73,8 +80,9 @@ class NavigationStack:
         choose the command themselves, such as a learning agent)."""
         return self.perception.step(scan)
 
-    def step(self, scan: Scan, odometry: tuple[float, float], goal: np.ndarray,
-             truth: Truth | None = None) -> StepOutput:
+    def step(
+        self, scan: Scan, odometry: tuple[float, float], goal: np.ndarray, truth: Truth | None = None
+    ) -> StepOutput:
         """The command for the next ``dt`` s. ``odometry`` is the measured (v, ω); ``goal`` the
         navigation goal, map frame; ``truth`` replaces the tracks and groups in the oracle
         ablations (it is ignored by the other planners)."""
@@ -85,8 +93,9 @@ class NavigationStack:
             tracks, groups = truth.tracks, truth.groups
         t1 = time.perf_counter()
         goal = np.asarray(goal, float)
-        decision: Decision = self.controller.step(View(scan.stamp, scan, Pose2D.of(scan.pose), odometry, goal,
-                                                       tracks, groups))
+        decision: Decision = self.controller.step(
+            View(scan.stamp, scan, Pose2D.of(scan.pose), odometry, goal, tracks, groups)
+        )
         t2 = time.perf_counter()
         timings = {"perception": t1 - t0, "social": decision.planning_s, "local": t2 - t1 - decision.planning_s}
         return StepOutput(decision.command, decision.waypoint, tracks, decision.plan, decision.local_path, timings)

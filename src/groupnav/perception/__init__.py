@@ -9,5 +9,14 @@ from groupnav.perception.pipeline import Perception
 from groupnav.perception.tracker import Tracker, TrackerConfig
 from groupnav.perception.types import Detection, PriorMap, Scan, Track
 
-__all__ = ["Detection", "DetectorConfig", "Perception", "PriorMap", "Scan", "Track", "Tracker", "TrackerConfig",
-           "detect"]
+__all__ = [
+    "Detection",
+    "DetectorConfig",
+    "Perception",
+    "PriorMap",
+    "Scan",
+    "Track",
+    "Tracker",
+    "TrackerConfig",
+    "detect",
+]

@@ -72,8 +72,12 @@ class DetectorConfig:
     occlusion_margin: float = 0.1  # m: a neighbouring beam this much nearer hides the cluster's end
 
     def __post_init__(self) -> None:
-        check_ranges(self, "detector", positive=("max_range", "eps", "min_points", "max_width", "merge_radius"),
-                     non_negative=("map_tolerance", "min_width", "body_radius", "occlusion_margin"))
+        check_ranges(
+            self,
+            "detector",
+            positive=("max_range", "eps", "min_points", "max_width", "merge_radius"),
+            non_negative=("map_tolerance", "min_width", "body_radius", "occlusion_margin"),
+        )
         if self.min_width > self.max_width:
             raise GroupnavError(f"detector.min_width ({self.min_width}) must be at most max_width ({self.max_width})")
 
@@ -173,8 +177,12 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
     across = rel[:, 1] * u[:, 0] - rel[:, 0] * u[:, 1]
     (left, right), (near, far) = _bounds(across, labels, k), _bounds(along, labels, k)
     width, depth = right - left, far - near
-    keep = ((count >= config.min_points) & (width >= config.min_width) & (width <= config.max_width)
-            & (depth <= config.max_width))
+    keep = (
+        (count >= config.min_points)
+        & (width >= config.min_width)
+        & (width <= config.max_width)
+        & (depth <= config.max_width)
+    )
     hidden = _hidden_ends(scan, beams, labels, k, config.occlusion_margin, closed)  # (k, 2): low, high beam end
     occluded = cast(np.ndarray, hidden.any(axis=1))  # numpy's stubs: np.bool | array for any axis
     if config.centre_correction:
@@ -182,16 +190,16 @@ def detect(scan: Scan, prior_map: PriorMap, config: DetectorConfig | None = None
         centre = mean + (math.pi / 8.0) * width[:, None] * away
         one_side = hidden[:, 0] != hidden[:, 1]
         if config.body_radius > 0 and one_side.any():
-            centre[one_side] = _centre_from_edge(mean, away, across, along, labels, left, right, hidden[:, 0],
-                                                 config.body_radius)[one_side]
+            centre[one_side] = _centre_from_edge(
+                mean, away, across, along, labels, left, right, hidden[:, 0], config.body_radius
+            )[one_side]
     centre, width, count, occluded = centre[keep], width[keep], count[keep], occluded[keep]
     if config.merge_radius is not None and len(centre) > 1:
         centre, width, count, occluded = _merge(centre, width, count, occluded, config.merge_radius)
     return [Detection(c, float(w), int(n), bool(o)) for c, w, n, o in zip(centre, width, count, occluded)]
 
 
-def _hidden_ends(scan: Scan, beams: np.ndarray, labels: np.ndarray, k: int, margin: float,
-                 closed: bool) -> np.ndarray:
+def _hidden_ends(scan: Scan, beams: np.ndarray, labels: np.ndarray, k: int, margin: float, closed: bool) -> np.ndarray:
     """(k, 2) bool: whether the beam just below (column 0) / above (1) each cluster returns more
     than ``margin`` nearer than the cluster's end point, or the field of view ends there."""
     n = len(scan.ranges)
@@ -207,8 +215,17 @@ def _hidden_ends(scan: Scan, beams: np.ndarray, labels: np.ndarray, k: int, marg
     return out
 
 
-def _centre_from_edge(mean: np.ndarray, away: np.ndarray, across: np.ndarray, along: np.ndarray, labels: np.ndarray,
-                      left: np.ndarray, right: np.ndarray, hidden_low: np.ndarray, radius: float) -> np.ndarray:
+def _centre_from_edge(
+    mean: np.ndarray,
+    away: np.ndarray,
+    across: np.ndarray,
+    along: np.ndarray,
+    labels: np.ndarray,
+    left: np.ndarray,
+    right: np.ndarray,
+    hidden_low: np.ndarray,
+    radius: float,
+) -> np.ndarray:
     """Centres (k, 2) of clusters hidden on one side: ``radius`` inside the other edge across the
     line of sight (beam order runs counter-clockwise, so the low end is ``left``, the least
     ``across``) and, along it, the mean over the points of where a circle of ``radius`` through

@@ -10,8 +10,9 @@ from groupnav.perception.types import Detection, PriorMap, Scan, Track
 class Perception:
     """Prior-map subtraction, clustering and tracking; it sees only scans and the prior map."""
 
-    def __init__(self, prior_map: PriorMap, detector: DetectorConfig | None = None,
-                 tracker: TrackerConfig | None = None) -> None:
+    def __init__(
+        self, prior_map: PriorMap, detector: DetectorConfig | None = None, tracker: TrackerConfig | None = None
+    ) -> None:
         self.prior_map = prior_map
         self.detector = detector or DetectorConfig()
         self.tracker = Tracker(tracker)

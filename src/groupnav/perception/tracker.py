@@ -70,12 +70,34 @@ class TrackerConfig:
     log_len: int = 40
 
     def __post_init__(self) -> None:
-        check_ranges(self, "tracker", positive=("accel_std", "meas_std", "init_vel_std", "gate_chi2", "gate_max",
-                                                "birth_hits", "death_misses", "occlusion_radius", "companion_radius",
-                                                "history_len", "history_step", "log_len"),
-                     non_negative=("gate_growth", "max_occluded", "report_coast", "occlusion_margin",
-                                   "companion_window", "companion_drift", "merge_distance"),
-                     at_most={"history_len": 1000, "log_len": 10_000})  # each track keeps log_len positions
+        check_ranges(
+            self,
+            "tracker",
+            positive=(
+                "accel_std",
+                "meas_std",
+                "init_vel_std",
+                "gate_chi2",
+                "gate_max",
+                "birth_hits",
+                "death_misses",
+                "occlusion_radius",
+                "companion_radius",
+                "history_len",
+                "history_step",
+                "log_len",
+            ),
+            non_negative=(
+                "gate_growth",
+                "max_occluded",
+                "report_coast",
+                "occlusion_margin",
+                "companion_window",
+                "companion_drift",
+                "merge_distance",
+            ),
+            at_most={"history_len": 1000, "log_len": 10_000},
+        )  # each track keeps log_len positions
 
 
 class Tracker:
@@ -231,8 +253,9 @@ class Tracker:
         self.last_hit[matched] = stamp
         self.misses[~matched & ~(hidden & self.confirmed)] += 1
         self.confirmed |= self.hits >= c.birth_hits
-        alive = np.where(self.confirmed, (self.misses < c.death_misses) & (stamp - self.last_hit <= c.max_occluded),
-                         self.misses == 0)
+        alive = np.where(
+            self.confirmed, (self.misses < c.death_misses) & (stamp - self.last_hit <= c.max_occluded), self.misses == 0
+        )
         self._keep(alive & ~self._duplicates())
         self._birth(z[free], stamp)
         self._log(stamp)
@@ -256,7 +279,9 @@ class Tracker:
         p = self.p[ti]
         s = p[:, :2, :2] + self._r
         det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-        s_inv = np.stack([s[:, 1, 1], -s[:, 0, 1], -s[:, 1, 0], s[:, 0, 0]], axis=1).reshape(-1, 2, 2) / det[:, None, None]
+        s_inv = (
+            np.stack([s[:, 1, 1], -s[:, 0, 1], -s[:, 1, 0], s[:, 0, 0]], axis=1).reshape(-1, 2, 2) / det[:, None, None]
+        )
         k = p[:, :, :2] @ s_inv
         innov = zi - self.x[ti, :2]
         self.x[ti] += (k @ innov[..., None])[..., 0]

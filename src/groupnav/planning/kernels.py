@@ -30,8 +30,31 @@ if AVAILABLE:
                     counts[key[q]] += 1
 
     @jit
-    def spacetime_layer(cost, src, side, moves, cells, velocity, free, half_layer, people_xy, people_v, radius,
-                        robot_r, margin, crowding, lam, gamma, n_prime, n, factor, step_cost, layer, out, parent):
+    def spacetime_layer(
+        cost,
+        src,
+        side,
+        moves,
+        cells,
+        velocity,
+        free,
+        half_layer,
+        people_xy,
+        people_v,
+        radius,
+        robot_r,
+        margin,
+        crowding,
+        lam,
+        gamma,
+        n_prime,
+        n,
+        factor,
+        step_cost,
+        layer,
+        out,
+        parent,
+    ):
         """One layer of ``planning.spacetime``'s search in one pass: from every source cell
         src[q] (flat index into the side × side grid) along every move, the robot at the
         move's middle (``half_layer`` s along ``velocity``) pushes each walker (at

@@ -18,9 +18,9 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from groupnav.errors import GroupnavError, check_ranges
+from groupnav.groups.api import same_group_matrix
 from groupnav.perception.types import Track
 from groupnav.planning.geometry import points_along
-from groupnav.groups.api import same_group_matrix
 from groupnav.predict.base import Predictor, constant_velocity_goal
 
 HISTORY = 8  # samples
@@ -91,17 +91,39 @@ class SocialPlannerConfig:
     obstacle_reach_margin: float = 1.0  # m
 
     def __post_init__(self) -> None:
-        check_ranges(self, "social", positive=("waypoint_distance", "interaction_radius", "goal_reach", "num_samples",
-                                               "period", "follow_range", "follow_lateral",
-                                               "obstacle_spacing"),
-                     non_negative=("join_angle_deg", "follow_min_speed", "follow_distance", "yield_distance",
-                                   "yield_horizon", "obstacle_horizon", "obstacle_reach_margin"))
+        check_ranges(
+            self,
+            "social",
+            positive=(
+                "waypoint_distance",
+                "interaction_radius",
+                "goal_reach",
+                "num_samples",
+                "period",
+                "follow_range",
+                "follow_lateral",
+                "obstacle_spacing",
+            ),
+            non_negative=(
+                "join_angle_deg",
+                "follow_min_speed",
+                "follow_distance",
+                "yield_distance",
+                "yield_horizon",
+                "obstacle_horizon",
+                "obstacle_reach_margin",
+            ),
+        )
         if self.top_speed <= 0 or self.follow_time_budget < 0:
-            raise GroupnavError(f"social: top_speed must be > 0 and follow_time_budget >= 0, got {self.top_speed} "
-                                f"and {self.follow_time_budget}")
+            raise GroupnavError(
+                f"social: top_speed must be > 0 and follow_time_budget >= 0, got {self.top_speed} "
+                f"and {self.follow_time_budget}"
+            )
         if not 0 <= self.follow_min_distance <= self.follow_distance:
-            raise GroupnavError(f"social: follow_min_distance must lie in [0, follow_distance = {self.follow_distance}]"
-                                f" (0: follow_distance), got {self.follow_min_distance}")
+            raise GroupnavError(
+                f"social: follow_min_distance must lie in [0, follow_distance = {self.follow_distance}]"
+                f" (0: follow_distance), got {self.follow_min_distance}"
+            )
 
 
 @dataclass(frozen=True)
@@ -156,8 +178,13 @@ class RobotHistory:
 
 
 class SocialPlanner:
-    def __init__(self, predictor: Predictor, config: SocialPlannerConfig = SocialPlannerConfig(), pred_len: int = 8,
-                 seed: int = 0) -> None:
+    def __init__(
+        self,
+        predictor: Predictor,
+        config: SocialPlannerConfig = SocialPlannerConfig(),
+        pred_len: int = 8,
+        seed: int = 0,
+    ) -> None:
         self.predictor = predictor
         self.config = config
         self.pred_len = pred_len
@@ -172,8 +199,14 @@ class SocialPlanner:
         dist = float(np.linalg.norm(offset))
         return goal if dist <= reach else position + offset * (reach / dist)
 
-    def plan(self, stamp: float, robot_history: np.ndarray, tracks: list[Track], goal: np.ndarray,
-             track_groups: np.ndarray | None = None) -> Waypoint:
+    def plan(
+        self,
+        stamp: float,
+        robot_history: np.ndarray,
+        tracks: list[Track],
+        goal: np.ndarray,
+        track_groups: np.ndarray | None = None,
+    ) -> Waypoint:
         """``robot_history`` (8, 2) as ``RobotHistory.samples``; tracks and goal in the map frame.
         ``track_groups`` (one label per track, −1 alone) replaces the group classifier (the
         oracle ablation)."""
@@ -185,8 +218,10 @@ class SocialPlanner:
         histories = np.stack([t.history for t in tracks]) if tracks else np.zeros((0, HISTORY, 2))
         if not np.isfinite(histories).all() or not np.isfinite(robot_history).all():
             bad = [t.id for t, h in zip(tracks, histories) if not np.isfinite(h).all()]
-            raise GroupnavError(f"non-finite history for track(s) {bad or 'robot'} at t = {stamp:.2f} s: "
-                                "one NaN would spread to the whole scene's prediction")
+            raise GroupnavError(
+                f"non-finite history for track(s) {bad or 'robot'} at t = {stamp:.2f} s: "
+                "one NaN would spread to the whole scene's prediction"
+            )
         keep = np.linalg.norm(histories[:, -1] - here, axis=1) <= c.interaction_radius
         near = histories[keep]
         if not len(near) or np.linalg.norm(goal - here) <= c.waypoint_distance:
@@ -209,13 +244,24 @@ class SocialPlanner:
         if flags is not None:
             i, j = np.nonzero(np.triu(flags[1:, 1:], k=1))  # before the robot joins any group below
             pairs = np.stack([ids[i], ids[j]], axis=1)
-        followed = self.followed_group(obs[0], flags, goal, self.deadline - stamp) if follows and flags is not None else None
+        followed = (
+            self.followed_group(obs[0], flags, goal, self.deadline - stamp) if follows and flags is not None else None
+        )
         if followed is not None:
             assert flags is not None and goals is not None  # following reads both
             members, goals[0, 0], slot = followed
             flags[0, members] = flags[members, 0] = True
-        samples = np.asarray(self.predictor.predict(obs, mask, self.pred_len, k, goals=goals, rng=self.rng,
-                                                    same_group=flags[None] if uses_groups and flags is not None else None))
+        samples = np.asarray(
+            self.predictor.predict(
+                obs,
+                mask,
+                self.pred_len,
+                k,
+                goals=goals,
+                rng=self.rng,
+                same_group=flags[None] if uses_groups and flags is not None else None,
+            )
+        )
         scene_paths = samples[:, 0].mean(axis=0)  # (N, pred_len, 2) mean over samples
         path = np.concatenate([here[None], scene_paths[0]])  # the robot's, from where it is
         distance, speed_limit, source = c.waypoint_distance, None, "predictor"
@@ -223,13 +269,22 @@ class SocialPlanner:
             distance = float(np.clip(np.linalg.norm(slot - here), 1.0, c.waypoint_distance))
             speed_limit = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum() / (self.pred_len * STEP))
             source = "following"
-        return Waypoint(self._along(path, distance), source, path[1:], ids, scene_paths,
-                        flags if uses_groups else None, self.virtual_obstacles(obs[0, :, -1], scene_paths, flags),
-                        speed_limit,
-                        None if followed is None else ids[followed[0] - 1], pairs)
+        return Waypoint(
+            self._along(path, distance),
+            source,
+            path[1:],
+            ids,
+            scene_paths,
+            flags if uses_groups else None,
+            self.virtual_obstacles(obs[0, :, -1], scene_paths, flags),
+            speed_limit,
+            None if followed is None else ids[followed[0] - 1],
+            pairs,
+        )
 
-    def followed_group(self, scene: np.ndarray, flags: np.ndarray, goal: np.ndarray, time_left: float = np.inf
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def followed_group(
+        self, scene: np.ndarray, flags: np.ndarray, goal: np.ndarray, time_left: float = np.inf
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The group to follow (agent rows), the robot's goal for the predictor and the slot
         behind the group now; None when no group qualifies.
 
@@ -264,9 +319,15 @@ class SocialPlanner:
             latest = (offset * heading).sum(1) + np.minimum(speed, c.top_speed) * time_left - goal_dist
             distance = np.minimum(latest, distance)
         shortest = c.follow_min_distance or c.follow_distance
-        ok = ((sizes >= 2) & (speed >= c.follow_min_speed) & (cos_angle >= np.cos(np.deg2rad(c.join_angle_deg)))
-              & (ahead > 0) & (ahead <= min(c.follow_range, goal_dist)) & (lateral <= c.follow_lateral)
-              & (distance >= shortest))
+        ok = (
+            (sizes >= 2)
+            & (speed >= c.follow_min_speed)
+            & (cos_angle >= np.cos(np.deg2rad(c.join_angle_deg)))
+            & (ahead > 0)
+            & (ahead <= min(c.follow_range, goal_dist))
+            & (lateral <= c.follow_lateral)
+            & (distance >= shortest)
+        )
         if not ok.any():
             return None
         best = np.flatnonzero(ok)[np.argmin(ahead[ok])]
@@ -274,13 +335,14 @@ class SocialPlanner:
         oncoming = (sizes >= 2) & (speed >= c.follow_min_speed) & (cos_angle <= -np.cos(np.deg2rad(c.join_angle_deg)))
         if c.yield_distance > 0 and oncoming.any():
             gap, closing = centre[oncoming] - slot, velocity[oncoming] - velocity[best]
-            t = np.clip(-(gap * closing).sum(1) / np.maximum((closing ** 2).sum(1), 1e-9), 0.0, c.yield_horizon)
+            t = np.clip(-(gap * closing).sum(1) / np.maximum((closing**2).sum(1), 1e-9), 0.0, c.yield_horizon)
             if (np.linalg.norm(gap + closing * t[:, None], axis=1) < c.yield_distance).any():
                 return None
         return np.flatnonzero(labels == best) + 1, slot + velocity[best] * self.pred_len * STEP, slot
 
-    def virtual_obstacles(self, now: np.ndarray, scene_paths: np.ndarray,
-                          same_group: np.ndarray | None) -> np.ndarray | None:
+    def virtual_obstacles(
+        self, now: np.ndarray, scene_paths: np.ndarray, same_group: np.ndarray | None
+    ) -> np.ndarray | None:
         """Points (M, 2) along the pedestrians' predicted paths and between group members.
 
         ``now`` (N, 2) and ``scene_paths`` (N, pred_len, 2) have the robot in row 0, which

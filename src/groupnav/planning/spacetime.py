@@ -27,17 +27,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from groupnav.core import jit
-from groupnav.planning import kernels
+from groupnav.core.forces import SocialForceParams, interaction_terms
 from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import PriorMap, Track
+from groupnav.planning import kernels
 from groupnav.planning.social import STEP, Waypoint
-from groupnav.core.forces import SocialForceParams, interaction_terms
 
 CROWDING = 1e3  # m/s², far above any force the robot can exert from outside the margin
 
 
-def robot_force(robot_xy: np.ndarray, robot_v: np.ndarray, ped_xy: np.ndarray, ped_v: np.ndarray,
-                ped_r: np.ndarray, robot_r: float, margin: float, params: SocialForceParams) -> np.ndarray:
+def robot_force(
+    robot_xy: np.ndarray,
+    robot_v: np.ndarray,
+    ped_xy: np.ndarray,
+    ped_v: np.ndarray,
+    ped_r: np.ndarray,
+    robot_r: float,
+    margin: float,
+    params: SocialForceParams,
+) -> np.ndarray:
     """Summed magnitude of the force a robot at ``robot_xy`` (..., 2) moving at ``robot_v``
     (..., 2) exerts on walkers at ``ped_xy`` (..., N, 2) moving at ``ped_v`` (..., N, 2; both
     broadcast against the robot's leading axes), in m/s², plus ``CROWDING`` where it comes
@@ -47,8 +55,9 @@ def robot_force(robot_xy: np.ndarray, robot_v: np.ndarray, ped_xy: np.ndarray, p
     dy = robot_xy[..., None, 1] - ped_xy[..., 1]
     dist = np.sqrt(dx * dx + dy * dy)
     inv = 1.0 / np.maximum(dist, 1e-9)
-    _, _, slow, turn = interaction_terms(dx * inv, dy * inv, dist, ped_v[..., 0] - robot_v[..., None, 0],
-                                         ped_v[..., 1] - robot_v[..., None, 1], params)
+    _, _, slow, turn = interaction_terms(
+        dx * inv, dy * inv, dist, ped_v[..., 0] - robot_v[..., None, 0], ped_v[..., 1] - robot_v[..., None, 1], params
+    )
     force = params.ped_factor * np.sqrt(slow * slow + turn * turn).sum(-1)
     too_close = (dist - ped_r - robot_r < margin).any(-1)
     return np.where(too_close, force + CROWDING, force)
@@ -84,15 +93,31 @@ class SpaceTimeConfig:
 
     def __post_init__(self) -> None:
         if min(self.horizon, self.layer, self.cell, self.max_speed, self.period) <= 0 or self.layer > self.horizon:
-            raise GroupnavError("spacetime: horizon, layer, cell, max_speed and period must be > 0, "
-                                f"layer at most horizon (got {self.horizon}, {self.layer}, {self.cell}, "
-                                f"{self.max_speed}, {self.period})")
+            raise GroupnavError(
+                "spacetime: horizon, layer, cell, max_speed and period must be > 0, "
+                f"layer at most horizon (got {self.horizon}, {self.layer}, {self.cell}, "
+                f"{self.max_speed}, {self.period})"
+            )
         if self.max_speed * self.layer < self.cell:
-            raise GroupnavError(f"spacetime: a layer ({self.layer} s at {self.max_speed} m/s) must reach at least "
-                                f"one cell ({self.cell} m)")
-        check_ranges(self, "spacetime", non_negative=("time_weight", "time_budget", "late_weight", "margin",
-                                                      "people_radius", "wall_margin", "goal_tolerance",
-                                                      "waypoint_distance", "speed_window"))
+            raise GroupnavError(
+                f"spacetime: a layer ({self.layer} s at {self.max_speed} m/s) must reach at least "
+                f"one cell ({self.cell} m)"
+            )
+        check_ranges(
+            self,
+            "spacetime",
+            non_negative=(
+                "time_weight",
+                "time_budget",
+                "late_weight",
+                "margin",
+                "people_radius",
+                "wall_margin",
+                "goal_tolerance",
+                "waypoint_distance",
+                "speed_window",
+            ),
+        )
 
 
 @dataclass(frozen=True)
@@ -106,8 +131,14 @@ class SpaceTimePlan:
 
 
 class SpaceTimePlanner:
-    def __init__(self, prior_map: PriorMap, robot_radius: float, config: SpaceTimeConfig = SpaceTimeConfig(),
-                 params: SocialForceParams = SocialForceParams(), compiled: bool = True) -> None:
+    def __init__(
+        self,
+        prior_map: PriorMap,
+        robot_radius: float,
+        config: SpaceTimeConfig = SpaceTimeConfig(),
+        params: SocialForceParams = SocialForceParams(),
+        compiled: bool = True,
+    ) -> None:
         """``compiled``: each layer in ``kernels.spacetime_layer`` where numba is installed
         (False: numpy always, the same function)."""
         c = self.config = config
@@ -118,13 +149,20 @@ class SpaceTimePlanner:
         r = int(math.floor(reach + 1e-9))
         # no move away from the goal: the robot does not reverse, and a plan that backs away
         # has it turn round on the spot (and the next plan, often, turn back)
-        self.moves = np.array([(i, j) for i in range(0, r + 1) for j in range(-r, r + 1)
-                               if i * i + j * j <= reach * reach + 1e-9])  # (M, 2) cells per layer: ahead, left
+        self.moves = np.array(
+            [(i, j) for i in range(0, r + 1) for j in range(-r, r + 1) if i * i + j * j <= reach * reach + 1e-9]
+        )  # (M, 2) cells per layer: ahead, left
         self.half = self.layers * r  # the grid's half-width in cells: all the plan can reach
         self.deadline: float | None = None  # s, set by the first plan
 
-    def search(self, position: np.ndarray, goal: np.ndarray, people_xy: np.ndarray, people_v: np.ndarray,
-               time_left: float = np.inf) -> SpaceTimePlan:
+    def search(
+        self,
+        position: np.ndarray,
+        goal: np.ndarray,
+        people_xy: np.ndarray,
+        people_v: np.ndarray,
+        time_left: float = np.inf,
+    ) -> SpaceTimePlan:
         """The least-cost path from ``position`` toward ``goal`` through walkers now at
         ``people_xy`` walking at ``people_v`` (N, 2), map frame; arriving more than
         ``time_left`` s from now costs ``late_weight`` per second."""
@@ -157,10 +195,31 @@ class SpaceTimePlanner:
             if self.compiled:
                 new, parent = np.full(side * side, np.inf), np.full(side * side, -1)
                 p = self.params
-                kernels.spacetime_layer(cost, src, side, self.moves, cells, velocity, free, 0.5 * c.layer, people,
-                                        people_v, radius, self.robot_radius, c.margin, CROWDING, p.ped_lambda,
-                                        p.ped_gamma, p.ped_n_prime, p.ped_n, p.ped_factor, c.time_weight, c.layer,
-                                        new, parent)
+                kernels.spacetime_layer(
+                    cost,
+                    src,
+                    side,
+                    self.moves,
+                    cells,
+                    velocity,
+                    free,
+                    0.5 * c.layer,
+                    people,
+                    people_v,
+                    radius,
+                    self.robot_radius,
+                    c.margin,
+                    CROWDING,
+                    p.ped_lambda,
+                    p.ped_gamma,
+                    p.ped_n_prime,
+                    p.ped_n,
+                    p.ped_factor,
+                    c.time_weight,
+                    c.layer,
+                    new,
+                    parent,
+                )
             else:
                 new, parent = self._layer(cost, src, ij, side, cells, velocity, free, people, people_v, radius)
             cost = new
@@ -184,9 +243,19 @@ class SpaceTimePlanner:
             chain.append(parents[k][chain[-1]])
         return SpaceTimePlan(cells[np.array(chain[::-1])], total_cost, bool(arrives))
 
-    def _layer(self, cost: np.ndarray, src: np.ndarray, ij: np.ndarray, side: int, cells: np.ndarray,
-               velocity: np.ndarray, free: np.ndarray, people: np.ndarray, people_v: np.ndarray,
-               radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _layer(
+        self,
+        cost: np.ndarray,
+        src: np.ndarray,
+        ij: np.ndarray,
+        side: int,
+        cells: np.ndarray,
+        velocity: np.ndarray,
+        free: np.ndarray,
+        people: np.ndarray,
+        people_v: np.ndarray,
+        radius: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One layer of the search (``kernels.spacetime_layer``'s function, in numpy): the
         cheapest cost of arriving at every cell and the source cell it comes from (−1: none)."""
         c = self.config
@@ -194,8 +263,16 @@ class SpaceTimePlanner:
         inside = ((dst_ij >= 0) & (dst_ij < side)).all(-1)
         dst = np.where(inside, dst_ij[..., 0] * side + dst_ij[..., 1], 0)
         mid = cells[src, None] + 0.5 * c.layer * velocity  # (S, M, 2)
-        force = robot_force(mid, np.broadcast_to(velocity, mid.shape), people, people_v, radius, self.robot_radius,
-                            c.margin, self.params)
+        force = robot_force(
+            mid,
+            np.broadcast_to(velocity, mid.shape),
+            people,
+            people_v,
+            radius,
+            self.robot_radius,
+            c.margin,
+            self.params,
+        )
         total = cost[src, None] + (force + c.time_weight) * c.layer
         total = np.where(inside & free[dst], total, np.inf).ravel()
         dst = dst.ravel()
@@ -213,7 +290,9 @@ class SpaceTimePlanner:
         ``speed_window``) for the local planner, at time ``stamp`` (s)."""
         c = self.config
         if self.deadline is None:
-            straight = max(float(np.linalg.norm(np.asarray(goal, float) - position)) - c.goal_tolerance, 0.0) / c.max_speed
+            straight = (
+                max(float(np.linalg.norm(np.asarray(goal, float) - position)) - c.goal_tolerance, 0.0) / c.max_speed
+            )
             self.deadline = stamp + c.time_budget * straight if c.time_budget > 0 else np.inf
         xy = np.array([t.position for t in tracks], float).reshape(-1, 2)
         v = np.array([t.velocity for t in tracks], float).reshape(-1, 2)
@@ -230,8 +309,13 @@ class SpaceTimePlanner:
         speed = covered / (min(layers, len(path) - 1) * c.layer) if len(path) > 1 else c.max_speed
         if found.arrives and len(path) - 1 <= layers:  # the goal within reach: nothing to wait for
             speed = c.max_speed
-        return Waypoint(target, "least-force", path[1:], speed_limit=float(speed),
-                        group_pairs=self.group_pairs(tracks) if c.groups else None)
+        return Waypoint(
+            target,
+            "least-force",
+            path[1:],
+            speed_limit=float(speed),
+            group_pairs=self.group_pairs(tracks) if c.groups else None,
+        )
 
     @staticmethod
     def group_pairs(tracks: list[Track]) -> np.ndarray:

@@ -72,6 +72,8 @@ def tune_heading_noise(
 
     scores = {}
     for deg in grid_deg:
-        sums = evaluate_predictor(NoisyHeadingCVPredictor(deg), val_windows, num_samples, rng=np.random.default_rng(seed))
+        sums = evaluate_predictor(
+            NoisyHeadingCVPredictor(deg), val_windows, num_samples, rng=np.random.default_rng(seed)
+        )
         scores[deg] = sums.means()["per_ped"]["ade"]
     return min(scores, key=lambda d: (scores[d], d)), scores

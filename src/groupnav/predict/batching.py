@@ -42,7 +42,7 @@ class AgentBatch:
     def num_agents(self) -> int:
         return int(self.obs.shape[0])
 
-    def repeat(self, k: int) -> "AgentBatch":
+    def repeat(self, k: int) -> AgentBatch:
         """The batch stacked k times, as k independent copies (for batched samples)."""
         p, b = self.num_agents, self.num_scenes
         offsets = torch.arange(k, device=self.obs.device)

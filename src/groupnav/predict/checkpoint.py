@@ -34,9 +34,7 @@ def save_checkpoint(state: dict, path: str | os.PathLike) -> Path:
     return path
 
 
-def load_checkpoint(
-    path: str | os.PathLike, model_type: str | None = None, protocol: dict | None = None
-) -> dict:
+def load_checkpoint(path: str | os.PathLike, model_type: str | None = None, protocol: dict | None = None) -> dict:
     """Load and check a checkpoint: its model type and data protocol must match."""
     path = Path(path)
     if not path.is_file():
@@ -47,8 +45,10 @@ def load_checkpoint(
         # torch's text goes on to suggest weights_only=False, which a checkpoint of ours never needs
         text = str(exc).partition("WeightsUnpickler error:")[2].strip() or str(exc).strip()
         reason = text.splitlines()[0] if text else type(exc).__name__
-        raise GroupnavError(f"checkpoint {path} cannot be read as a groupnav checkpoint ({reason}); "
-                            "`groupnav predict train` writes them") from None
+        raise GroupnavError(
+            f"checkpoint {path} cannot be read as a groupnav checkpoint ({reason}); "
+            "`groupnav predict train` writes them"
+        ) from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise GroupnavError(f"{path} is not a groupnav checkpoint (no '{FORMAT}' format field)")
     if model_type is not None and state.get("model_type") != model_type:

@@ -13,7 +13,6 @@ from groupnav.eval.prediction import ErrorSums, error_sums, kde_nll_sum
 from groupnav.groups.model import PairClassifier
 from groupnav.predict.base import Predictor, constant_velocity_goal
 
-
 GOAL_MODES = ("none", "oracle", "cv", "destination")
 # Goal modes that read the test future: what each one looks at, for every table that shows them
 FUTURE_GOALS = {
@@ -92,8 +91,15 @@ def predicted_chunks(
         yield index, part, np.asarray(samples)
 
 
-def evaluate_predictor(predictor: Predictor, windows: Windows, num_samples: int = 20, goal_mode: str = "none",
-                       rng: np.random.Generator | None = None, kde: bool = False, **chunking) -> ErrorSums:
+def evaluate_predictor(
+    predictor: Predictor,
+    windows: Windows,
+    num_samples: int = 20,
+    goal_mode: str = "none",
+    rng: np.random.Generator | None = None,
+    kde: bool = False,
+    **chunking,
+) -> ErrorSums:
     """Run ``predictor`` over all windows in chunks (bounded memory) and sum the errors;
     ``chunking``: the other options of ``predicted_chunks``. Every reduction of a
     deterministic predictor equals K = 1. ``kde``: also sum the KDE NLL, where there

@@ -100,25 +100,27 @@ class _LSTM:
     """``gates = x @ w_x + h @ w_h + b`` (float64) of a torch LSTM or LSTMCell whose input
     is an affine map of ``x``: ``input_weight`` (e, d) and ``input_bias`` (e,), folded in."""
 
-    def __init__(self, w_ih: torch.Tensor, w_hh: torch.Tensor, bias: np.ndarray,
-                 input_weight: np.ndarray, input_bias: np.ndarray) -> None:
+    def __init__(
+        self, w_ih: torch.Tensor, w_hh: torch.Tensor, bias: np.ndarray, input_weight: np.ndarray, input_bias: np.ndarray
+    ) -> None:
         w_ih64 = _np(w_ih)
         self.w_x = (w_ih64 @ input_weight).T  # (d, 4h)
         self.b = w_ih64 @ input_bias + bias
         self.w_h = _np(w_hh).T  # (h, 4h)
 
     @classmethod
-    def of_cell(cls, cell: nn.LSTMCell, embed: nn.Linear) -> "_LSTM":
-        return cls(cell.weight_ih, cell.weight_hh, _np(cell.bias_ih) + _np(cell.bias_hh), _np(embed.weight), _np(embed.bias))
+    def of_cell(cls, cell: nn.LSTMCell, embed: nn.Linear) -> _LSTM:
+        return cls(
+            cell.weight_ih, cell.weight_hh, _np(cell.bias_ih) + _np(cell.bias_hh), _np(embed.weight), _np(embed.bias)
+        )
 
     @classmethod
-    def of_encoder(cls, enc: TrajectoryEncoder) -> "_LSTM":
+    def of_encoder(cls, enc: TrajectoryEncoder) -> _LSTM:
         lstm = enc.lstm
         # nn.LSTM registers its per-layer parameters by name: typed Tensor | Module
         w_ih, w_hh = cast(torch.Tensor, lstm.weight_ih_l0), cast(torch.Tensor, lstm.weight_hh_l0)
         b_ih, b_hh = cast(torch.Tensor, lstm.bias_ih_l0), cast(torch.Tensor, lstm.bias_hh_l0)
-        return cls(w_ih, w_hh, _np(b_ih) + _np(b_hh),
-                   _np(enc.embed.weight), _np(enc.embed.bias))
+        return cls(w_ih, w_hh, _np(b_ih) + _np(b_hh), _np(enc.embed.weight), _np(enc.embed.bias))
 
 
 class _Encoder:
@@ -129,8 +131,9 @@ class _Encoder:
     def __init__(self, *encoders: TrajectoryEncoder) -> None:
         lstms = [_LSTM.of_encoder(e) for e in encoders]
         self.hd = lstms[0].w_h.shape[0]
-        self.w_x, self.b = _f32(np.vstack([_doubled(m.w_x.T) for m in lstms]),
-                                np.vstack([_doubled(m.b[:, None]) for m in lstms]))
+        self.w_x, self.b = _f32(
+            np.vstack([_doubled(m.w_x.T) for m in lstms]), np.vstack([_doubled(m.b[:, None]) for m in lstms])
+        )
         self.w_h = _f32(np.stack([_doubled(m.w_h.T) for m in lstms]))[0]  # (n, 4h, h)
         biases = np.split(self.b, len(lstms))
         first = [_cell(b.copy(), None) for b in biases]
@@ -190,8 +193,9 @@ class _Pool:
         e = pool.embedding_dim
         w = _np(pool.hidden.weight)
         w_pos, w_h = w[:, :e], w[:, e:]
-        self.a, self.w_h, self.b = _f32((w_pos @ _np(pool.embed.weight)).T, w_h.T,
-                                        w_pos @ _np(pool.embed.bias) + _np(pool.hidden.bias))
+        self.a, self.w_h, self.b = _f32(
+            (w_pos @ _np(pool.embed.weight)).T, w_h.T, w_pos @ _np(pool.embed.bias) + _np(pool.hidden.bias)
+        )
         self.w_out, self.b_out = _f32(_np(pool.out.weight).T, _np(pool.out.bias))
         self.w_out_t = np.ascontiguousarray(self.w_out.T)  # (out, hidden) for the compiled kernel
         self._local = threading.local()
@@ -332,12 +336,14 @@ class FastGenerator:
         else:
             out_w, out_b = np.vstack([w_oi, w_of]), b_oi + b_of
         self.intent_w, self.force_w, self.out_w = _f32(
-            _doubled(np.vstack([intent.w_x, intent.b[None], intent.w_h]).T), _doubled(force_w.T),
+            _doubled(np.vstack([intent.w_x, intent.b[None], intent.w_h]).T),
+            _doubled(force_w.T),
             _with_bias(out_w, out_b).T,
         )
 
-    def displacements(self, obs: np.ndarray, noise: np.ndarray, goals: np.ndarray | None = None,
-                      same_group: np.ndarray | None = None) -> np.ndarray:
+    def displacements(
+        self, obs: np.ndarray, noise: np.ndarray, goals: np.ndarray | None = None, same_group: np.ndarray | None = None
+    ) -> np.ndarray:
         """(K, P, pred_len, 2) float32 displacements of one scene's P agents, ``obs`` (P, obs_len, 2)
         absolute positions, ``noise`` (K·P, noise_dim) in ``scene_noise`` order, ``goals``
         (P, 2) for Navi-GAN models, ``same_group`` (P, P) bool for group pooling."""
@@ -362,8 +368,9 @@ class FastGenerator:
             h = np.concatenate([h, self.pool(h, obs[:, -1])], axis=1)
         context = self.context(h)
         k = len(noise) // p
-        first = np.concatenate([np.ones((1, k * p), np.float32),
-                                np.tile(np.concatenate([rel_t[-1], context.T]), (1, k)), noise.T])
+        first = np.concatenate(
+            [np.ones((1, k * p), np.float32), np.tile(np.concatenate([rel_t[-1], context.T]), (1, k)), noise.T]
+        )
         hs = np.empty((t_pred, 1 + context.shape[1] + noise.shape[1], k * p), np.float32)
         hs[:, 0] = 1
         if jit.AVAILABLE:
@@ -375,8 +382,9 @@ class FastGenerator:
         rel = self.out_w @ hs  # (T, 2, K·P)
         return rel.reshape(t_pred, 2, k, p).transpose(2, 3, 0, 1)
 
-    def _navigan(self, obs: np.ndarray, rel_t: np.ndarray, noise: np.ndarray, goals: np.ndarray,
-                 same_group: np.ndarray | None) -> np.ndarray:
+    def _navigan(
+        self, obs: np.ndarray, rel_t: np.ndarray, noise: np.ndarray, goals: np.ndarray, same_group: np.ndarray | None
+    ) -> np.ndarray:
         c = self.config
         assert isinstance(c, NaviGANConfig) and self.pool is not None  # set by _init_navigan
         if self.uses_groups and same_group is None:
@@ -399,8 +407,9 @@ class FastGenerator:
         intent_in, hidden = state[: 5 + hd], state[4:]  # hidden: [1, h_intent, h_force]
         out = np.empty((t_pred, 2, k * p), np.float32)
         if jit.AVAILABLE:
-            kernels.navigan_decode(self.intent_w, self.force_w, self.out_w, state, pos, goal, hd,
-                                   c.mix == "attention", out)
+            kernels.navigan_decode(
+                self.intent_w, self.force_w, self.out_w, state, pos, goal, hd, c.mix == "attention", out
+            )
             return out.reshape(t_pred, 2, k, p).transpose(2, 3, 0, 1)
         c_i: np.ndarray | None = None
         c_f: np.ndarray | None = None
@@ -419,8 +428,15 @@ class FastGenerator:
             out[t] = rel
         return out.reshape(t_pred, 2, k, p).transpose(2, 3, 0, 1)
 
-    def predict(self, obs: np.ndarray, mask: np.ndarray, num_samples: int, goals: np.ndarray | None,
-                same_group: np.ndarray | None, generator: torch.Generator | None) -> np.ndarray:
+    def predict(
+        self,
+        obs: np.ndarray,
+        mask: np.ndarray,
+        num_samples: int,
+        goals: np.ndarray | None,
+        same_group: np.ndarray | None,
+        generator: torch.Generator | None,
+    ) -> np.ndarray:
         """``GeneratorPredictor.predict`` for one scene, W = 1: obs (1, N, obs_len, 2), mask
         (1, N), goals (1, N, 2), same_group (1, N, N); returns (K, 1, N, pred_len, 2)
         positions, noise drawn from ``generator`` as the torch path draws it."""

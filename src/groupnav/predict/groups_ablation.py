@@ -27,12 +27,20 @@ REFERENCES = ("zeros", "labels", "ones", "navigan")
 REDUCTIONS = ("k1", "per_ped")
 
 
-def per_window_ade(predictor, windows, num_samples: int, goal_mode: str, seed: int, reduction: str,
-                   same_group: np.ndarray | None = None) -> np.ndarray:
+def per_window_ade(
+    predictor,
+    windows,
+    num_samples: int,
+    goal_mode: str,
+    seed: int,
+    reduction: str,
+    same_group: np.ndarray | None = None,
+) -> np.ndarray:
     """(W, N) ADE of every real slot: the first sample's (``k1``) or the best of K (``per_ped``)."""
     out = np.zeros(windows.mask.shape)
-    for index, part, samples in predicted_chunks(predictor, windows, num_samples, goal_mode,
-                                                 np.random.default_rng(seed), same_group=same_group):
+    for index, part, samples in predicted_chunks(
+        predictor, windows, num_samples, goal_mode, np.random.default_rng(seed), same_group=same_group
+    ):
         ade, _ = displacement_errors(samples, part.future, part.mask)
         out[index, : part.mask.shape[1]] = ade[0] if reduction == "k1" else ade.min(axis=0)
     return out
@@ -60,38 +68,63 @@ def paired(diff: np.ndarray, ref: np.ndarray) -> dict:
     n = len(diff)
     mean = float(diff.mean()) if n else float("nan")
     half = float(stats.t.ppf(0.975, n - 1) * diff.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
-    return {"ade_diff_mean": mean, "ref_ade": float(ref.mean()) if n else float("nan"),
-            "ci95": [mean - half, mean + half], "peds": n}
+    return {
+        "ade_diff_mean": mean,
+        "ref_ade": float(ref.mean()) if n else float("nan"),
+        "ci95": [mean - half, mean + half],
+        "peds": n,
+    }
 
 
-def groups_ablation(split: str, num_samples: int = 20, seed: int = 0, goal_mode: str = "cv",
-                    reduction: str = "k1", data_dir: str | os.PathLike | None = None,
-                    config: WindowConfig = WindowConfig()) -> dict:
+def groups_ablation(
+    split: str,
+    num_samples: int = 20,
+    seed: int = 0,
+    goal_mode: str = "cv",
+    reduction: str = "k1",
+    data_dir: str | os.PathLike | None = None,
+    config: WindowConfig = WindowConfig(),
+) -> dict:
     """The ``predict groups-ablation`` JSON of one split, with the shipped weights of ``config``'s protocol."""
     from groupnav.data.paths import data_subdir
     from groupnav.groups.data import SPLIT_SEQUENCE, load_sequences
     from groupnav.groups.labels import window_group_ids
-    from groupnav.predict.tables import protocol_checkpoint
     from groupnav.groups.model import split_model_path
     from groupnav.predict.registry import build_predictor
+    from groupnav.predict.tables import protocol_checkpoint
 
     if reduction not in REDUCTIONS:
         raise GroupnavError(f"unknown reduction {reduction!r}; valid: {', '.join(REDUCTIONS)}")
-    group_navigan, navigan = (build_predictor(m, split, protocol_checkpoint(m, split, config, None))
-                              for m in ("group-navigan", "navigan"))
+    group_navigan, navigan = (
+        build_predictor(m, split, protocol_checkpoint(m, split, config, None)) for m in ("group-navigan", "navigan")
+    )
     windows = load_split(split, "test", config, data_dir)
     group, labelled = window_group_ids(windows, load_sequences(data_subdir("groups", data_dir)))
-    ade = {m: per_window_ade(group_navigan, windows, num_samples, goal_mode, seed, reduction,
-                             mask_flags(m, windows, split, group)) for m in MASKS}
+    ade = {
+        m: per_window_ade(
+            group_navigan, windows, num_samples, goal_mode, seed, reduction, mask_flags(m, windows, split, group)
+        )
+        for m in MASKS
+    }
     ade["navigan"] = per_window_ade(navigan, windows, num_samples, goal_mode, seed, reduction)
 
     # one unit per pedestrian track: (file, id)
     track = windows.file_index[:, None] * (np.nanmax(windows.ped_ids) + 1) + np.nan_to_num(windows.ped_ids)
     subsets = {"members": windows.mask & (group >= 0), "all": windows.mask}
-    out: dict = {"split": split, "sequence": SPLIT_SEQUENCE[split], "obs_len": config.obs_len, "pred_len": config.pred_len,
-           "samples": num_samples, "seed": seed,
-           "goal": goal_mode, "reduction": reduction, "classifier": split_model_path(split).name,
-           "pedestrians": {}, "windows_peds": {}, "ade": {}}
+    out: dict = {
+        "split": split,
+        "sequence": SPLIT_SEQUENCE[split],
+        "obs_len": config.obs_len,
+        "pred_len": config.pred_len,
+        "samples": num_samples,
+        "seed": seed,
+        "goal": goal_mode,
+        "reduction": reduction,
+        "classifier": split_model_path(split).name,
+        "pedestrians": {},
+        "windows_peds": {},
+        "ade": {},
+    }
     for subset, slots in subsets.items():
         _, unit = np.unique(track[slots], return_inverse=True)
         count = np.bincount(unit)

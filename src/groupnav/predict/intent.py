@@ -43,19 +43,22 @@ class IntentConfig:
     residual_scale: float = 0.1  # m per step of one unit of the head's residual output
 
     def __post_init__(self) -> None:
-        check_ranges(self, "model", positive=("obs_len", "pred_len", "modes", "hidden", "min_sigma",
-                                              "residual_scale"))
+        check_ranges(self, "model", positive=("obs_len", "pred_len", "modes", "hidden", "min_sigma", "residual_scale"))
         if self.obs_len < 2:
             raise GroupnavError(f"model.obs_len must be at least 2 (a heading needs two samples), got {self.obs_len}")
 
 
 def _rotate(d: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
     """Vectors ``d`` (..., 2) into the frame whose x axis is the unit vector ``u``."""
-    return torch.stack([d[..., 0] * u[..., 0] + d[..., 1] * u[..., 1], d[..., 1] * u[..., 0] - d[..., 0] * u[..., 1]], -1)
+    return torch.stack(
+        [d[..., 0] * u[..., 0] + d[..., 1] * u[..., 1], d[..., 1] * u[..., 0] - d[..., 0] * u[..., 1]], -1
+    )
 
 
 def _unrotate(d: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-    return torch.stack([d[..., 0] * u[..., 0] - d[..., 1] * u[..., 1], d[..., 0] * u[..., 1] + d[..., 1] * u[..., 0]], -1)
+    return torch.stack(
+        [d[..., 0] * u[..., 0] - d[..., 1] * u[..., 1], d[..., 0] * u[..., 1] + d[..., 1] * u[..., 0]], -1
+    )
 
 
 def agent_frames(obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -67,8 +70,9 @@ def agent_frames(obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.T
     mean = (obs[..., -1, :] - obs[..., 0, :]) / (obs.shape[-2] - 1)
     speed, mean_speed = step.norm(dim=-1, keepdim=True), mean.norm(dim=-1, keepdim=True)
     x = torch.tensor([1.0, 0.0], dtype=obs.dtype)
-    u = torch.where(speed > 0.02, step / speed.clamp_min(1e-9),
-                    torch.where(mean_speed > 0.02, mean / mean_speed.clamp_min(1e-9), x))
+    u = torch.where(
+        speed > 0.02, step / speed.clamp_min(1e-9), torch.where(mean_speed > 0.02, mean / mean_speed.clamp_min(1e-9), x)
+    )
     return last, u, step
 
 
@@ -83,8 +87,9 @@ class IntentNet(nn.Module):
         self.group_query, self.group_key = nn.Linear(h, h), nn.Linear(h, h)
         self.head = nn.Sequential(nn.Linear(3 * h, 2 * h), nn.ReLU(), nn.Linear(2 * h, c.modes * (2 * c.pred_len + 3)))
 
-    def _attend(self, query: nn.Linear, key: nn.Linear, own: torch.Tensor, pairs: torch.Tensor,
-                allowed: torch.Tensor) -> torch.Tensor:
+    def _attend(
+        self, query: nn.Linear, key: nn.Linear, own: torch.Tensor, pairs: torch.Tensor, allowed: torch.Tensor
+    ) -> torch.Tensor:
         """Attention of each agent over the others where ``allowed`` (B, N, N); zeros if none."""
         score = (query(own)[:, :, None] * key(pairs)).sum(-1) / math.sqrt(self.config.hidden)
         weight = torch.softmax(score.masked_fill(~allowed, -1e9), -1) * allowed.to(own.dtype)
@@ -106,14 +111,17 @@ class IntentNet(nn.Module):
         pairs = self.pair(torch.cat([offset, velocity, offset.norm(dim=-1, keepdim=True), agree, group], -1))
         others = mask[:, None] & mask[:, :, None] & ~torch.eye(n, dtype=torch.bool)[None]
         social = self._attend(self.query, self.key, own, pairs, others)
-        mates = self._attend(self.group_query, self.group_key, own, pairs, others & same_group) if c.groups \
+        mates = (
+            self._attend(self.group_query, self.group_key, own, pairs, others & same_group)
+            if c.groups
             else torch.zeros_like(social)
+        )
         out = self.head(torch.cat([own, social, mates], -1)).view(b, n, c.modes, 2 * c.pred_len + 3)
         steps = torch.arange(1, c.pred_len + 1, dtype=obs.dtype)
         cv = _rotate(step, u)[:, :, None, None] * steps[:, None]  # (B, N, 1, T, 2)
         paths = cv + out[..., : 2 * c.pred_len].reshape(b, n, c.modes, c.pred_len, 2).cumsum(-2) * c.residual_scale
         logit = out[..., 2 * c.pred_len]
-        log_sigma = out[..., 2 * c.pred_len + 1:].clamp(-4.0, 2.0)
+        log_sigma = out[..., 2 * c.pred_len + 1 :].clamp(-4.0, 2.0)
         return paths, log_sigma, logit, last, u
 
 
@@ -121,8 +129,9 @@ def _ramp(pred_len: int, dtype: torch.dtype) -> torch.Tensor:
     return torch.arange(1, pred_len + 1, dtype=dtype) / pred_len
 
 
-def intent_loss(net: IntentNet, obs: torch.Tensor, future: torch.Tensor, mask: torch.Tensor,
-                same_group: torch.Tensor) -> torch.Tensor:
+def intent_loss(
+    net: IntentNet, obs: torch.Tensor, future: torch.Tensor, mask: torch.Tensor, same_group: torch.Tensor
+) -> torch.Tensor:
     """Mixture NLL of the true path (per step, a Gaussian of each mode's spread ramped to
     its endpoint, floored at ``min_sigma``), per step, plus the best mode's ADE."""
     c = net.config
@@ -150,23 +159,28 @@ class IntentPredictor(Predictor):
     def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
         c = self.config
         if pred_len != c.pred_len or obs.shape[-2] != c.obs_len:
-            raise GroupnavError(f"group-intent was trained for {c.obs_len} → {c.pred_len} steps, asked for "
-                                f"{obs.shape[-2]} → {pred_len}")
+            raise GroupnavError(
+                f"group-intent was trained for {c.obs_len} → {c.pred_len} steps, asked for {obs.shape[-2]} → {pred_len}"
+            )
         if same_group is None:
             raise GroupnavError("group-intent needs the same-group flags (same_group) of each window")
         rng = rng or np.random.default_rng()
         gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
         with torch.no_grad():
-            paths, log_sigma, logit, last, u = self.net(torch.as_tensor(obs, dtype=torch.float32),
-                                                        torch.as_tensor(mask, dtype=torch.bool),
-                                                        torch.as_tensor(same_group, dtype=torch.bool))
+            paths, log_sigma, logit, last, u = self.net(
+                torch.as_tensor(obs, dtype=torch.float32),
+                torch.as_tensor(mask, dtype=torch.bool),
+                torch.as_tensor(same_group, dtype=torch.bool),
+            )
             w, n, modes = logit.shape
             # sample 0: the most likely mode's path; the others drawn
-            drawn = torch.multinomial(torch.softmax(logit, -1).reshape(-1, modes), max(num_samples - 1, 1),
-                                      replacement=True, generator=gen).view(w, n, -1)[..., : num_samples - 1]
+            drawn = torch.multinomial(
+                torch.softmax(logit, -1).reshape(-1, modes), max(num_samples - 1, 1), replacement=True, generator=gen
+            ).view(w, n, -1)[..., : num_samples - 1]
             pick = torch.cat([logit.argmax(-1)[..., None], drawn], -1)  # (W, N, K)
             spread = torch.randn(w, n, num_samples, 2, generator=gen) * log_sigma.exp().gather(
-                2, pick[..., None].expand(w, n, num_samples, 2))
+                2, pick[..., None].expand(w, n, num_samples, 2)
+            )
             spread[:, :, 0] = 0.0
             chosen = paths.gather(2, pick[..., None, None].expand(w, n, pick.shape[-1], pred_len, 2))
             chosen = chosen + spread[..., None, :] * _ramp(pred_len, chosen.dtype)[:, None]

@@ -28,7 +28,14 @@ from groupnav.eval.prediction import displacement_errors
 from groupnav.groups.model import split_model
 from groupnav.overrides import coerce_value
 from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
-from groupnav.predict.intent import IntentConfig, IntentNet, IntentPredictor, intent_from_state, intent_loss, intent_state
+from groupnav.predict.intent import (
+    IntentConfig,
+    IntentNet,
+    IntentPredictor,
+    intent_from_state,
+    intent_loss,
+    intent_state,
+)
 from groupnav.predict.neural import data_protocol, windows_same_group
 
 MODEL = "group-intent"
@@ -47,8 +54,12 @@ class IntentTrainConfig:
     threads: int = 2  # torch threads while training
 
     def __post_init__(self) -> None:
-        check_ranges(self, "train", positive=("epochs", "batch_size", "lr", "clip", "eval_samples", "threads"),
-                     non_negative=("seed", "max_minutes"))
+        check_ranges(
+            self,
+            "train",
+            positive=("epochs", "batch_size", "lr", "clip", "eval_samples", "threads"),
+            non_negative=("seed", "max_minutes"),
+        )
 
 
 def train_config(overrides: Sequence[str] = (), **explicit) -> IntentTrainConfig:
@@ -61,10 +72,13 @@ def train_config(overrides: Sequence[str] = (), **explicit) -> IntentTrainConfig
     for item in overrides:
         key, sep, raw = item.partition("=")
         name = key.removeprefix("model.")
-        table, target = (arch, model_values) if key.startswith("model.") or key in ("obs_len", "pred_len") else (top, values)
+        table, target = (
+            (arch, model_values) if key.startswith("model.") or key in ("obs_len", "pred_len") else (top, values)
+        )
         if not sep or name not in table:
-            raise GroupnavError(f"--set {item}: expected KEY=VALUE with KEY one of "
-                                f"{', '.join([*top, *('model.' + a for a in arch)])}")
+            raise GroupnavError(
+                f"--set {item}: expected KEY=VALUE with KEY one of {', '.join([*top, *('model.' + a for a in arch)])}"
+            )
         target[name] = coerce_value(key, raw, type(table[name].default))
     values.update({k: v for k, v in explicit.items() if v is not None})
     return IntentTrainConfig(model=IntentConfig(**model_values), **values)
@@ -79,8 +93,12 @@ class _Tensors:
 
     @classmethod
     def of(cls, windows: Windows, flags: np.ndarray) -> _Tensors:
-        return cls(torch.tensor(windows.obs, dtype=torch.float32), torch.tensor(windows.future, dtype=torch.float32),
-                   torch.tensor(windows.mask), torch.tensor(flags))
+        return cls(
+            torch.tensor(windows.obs, dtype=torch.float32),
+            torch.tensor(windows.future, dtype=torch.float32),
+            torch.tensor(windows.mask),
+            torch.tensor(flags),
+        )
 
     def batch(self, rows: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """The windows ``rows``, padding beyond their largest crowd dropped."""
@@ -96,7 +114,7 @@ def validate(predictor: IntentPredictor, windows: Windows, flags: np.ndarray, sa
     count = 0
     for start in range(0, windows.num_windows, 256):
         part = windows.subset(slice(start, start + 256))
-        same = flags[start:start + 256, : part.mask.shape[1], : part.mask.shape[1]]
+        same = flags[start : start + 256, : part.mask.shape[1], : part.mask.shape[1]]
         for k, column in ((1, 0), (samples, 2)):
             pred = predictor.predict(part.obs, part.mask, part.config.pred_len, k, rng=rng, same_group=same)
             ade, fde = displacement_errors(pred, part.future, part.mask)  # (K, W, N)
@@ -104,20 +122,27 @@ def validate(predictor: IntentPredictor, windows: Windows, flags: np.ndarray, sa
             sums[column + 1] += fde.min(axis=0)[part.mask].sum()
         count += int(part.mask.sum())
     k1_ade, k1_fde, pp_ade, pp_fde = (sums / max(count, 1)).tolist()
-    return {"k1_ade": k1_ade, "k1_fde": k1_fde, "per_ped_ade": pp_ade, "per_ped_fde": pp_fde,
-            "score": k1_ade + pp_ade}
+    return {"k1_ade": k1_ade, "k1_fde": k1_fde, "per_ped_ade": pp_ade, "per_ped_fde": pp_fde, "score": k1_ade + pp_ade}
 
 
-def train_intent(split: str, out: str | os.PathLike, config: IntentTrainConfig = IntentTrainConfig(),
-                 resume: bool = False, force: bool = False, data_dir: str | os.PathLike | None = None,
-                 progress: bool = True) -> dict:
+def train_intent(
+    split: str,
+    out: str | os.PathLike,
+    config: IntentTrainConfig = IntentTrainConfig(),
+    resume: bool = False,
+    force: bool = False,
+    data_dir: str | os.PathLike | None = None,
+    progress: bool = True,
+) -> dict:
     """Train on ``split`` into ``out`` (``best.pt``, ``last.pt``, ``log.jsonl``); the summary."""
     out = Path(out)
     last_path, best_path, log_path = out / "last.pt", out / "best.pt", out / "log.jsonl"
     if not resume and any(p.exists() for p in (last_path, best_path, log_path)):
         if not force:
-            raise GroupnavError(f"{out} holds a training run already: pass --resume to go on with it, or --force "
-                                "to start over there (its files are replaced)")
+            raise GroupnavError(
+                f"{out} holds a training run already: pass --resume to go on with it, or --force "
+                "to start over there (its files are replaced)"
+            )
         for p in (last_path, best_path, log_path):
             p.unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
@@ -159,7 +184,7 @@ def train_intent(split: str, out: str | os.PathLike, config: IntentTrainConfig =
             net.train()
             total, batches = 0.0, 0
             for k in range(0, len(order), config.batch_size):
-                obs, future, mask, same = train.batch(order[k:k + config.batch_size])
+                obs, future, mask, same = train.batch(order[k : k + config.batch_size])
                 if torch.rand(1, generator=gen).item() < 0.5:  # the mirrored scene, groups unchanged
                     flip = torch.tensor([1.0, -1.0])
                     obs, future = obs * flip, future * flip
@@ -173,26 +198,50 @@ def train_intent(split: str, out: str | os.PathLike, config: IntentTrainConfig =
             val = validate(IntentPredictor(net), val_windows, val_flags, config.eval_samples)
             improved = val["score"] < best
             best = min(best, val["score"])
-            record = {"model_type": MODEL, "data_protocol": protocol, **intent_state(net), "epoch": epoch,
-                      "val": val, "train_config": asdict(config)}
+            record = {
+                "model_type": MODEL,
+                "data_protocol": protocol,
+                **intent_state(net),
+                "epoch": epoch,
+                "val": val,
+                "train_config": asdict(config),
+            }
             if improved:
                 save_checkpoint(record, best_path)
             elapsed = time.perf_counter() - start
-            save_checkpoint({**record, "optimizer": optimizer.state_dict(), "best_score": best, "elapsed_s": elapsed},
-                            last_path)
-            line = {"epoch": epoch, "loss": total / max(batches, 1), "elapsed_s": round(elapsed, 1), **val,
-                    "best": improved}
+            save_checkpoint(
+                {**record, "optimizer": optimizer.state_dict(), "best_score": best, "elapsed_s": elapsed}, last_path
+            )
+            line = {
+                "epoch": epoch,
+                "loss": total / max(batches, 1),
+                "elapsed_s": round(elapsed, 1),
+                **val,
+                "best": improved,
+            }
             with log_path.open("a") as f:
                 f.write(json.dumps(line) + "\n")
             if progress:
-                print(f"epoch {epoch}/{config.epochs} loss {line['loss']:.3f} val K=1 {val['k1_ade']:.3f}/"
-                      f"{val['k1_fde']:.3f} best-of-{config.eval_samples} {val['per_ped_ade']:.3f}/"
-                      f"{val['per_ped_fde']:.3f}{' *' if improved else ''} ({elapsed / 60:.1f} min)", flush=True)
+                print(
+                    f"epoch {epoch}/{config.epochs} loss {line['loss']:.3f} val K=1 {val['k1_ade']:.3f}/"
+                    f"{val['k1_fde']:.3f} best-of-{config.eval_samples} {val['per_ped_ade']:.3f}/"
+                    f"{val['per_ped_fde']:.3f}{' *' if improved else ''} ({elapsed / 60:.1f} min)",
+                    flush=True,
+                )
     finally:
         torch.set_num_threads(threads)
-    return {"status": status, "epochs": epoch, "total_epochs": config.epochs, "elapsed_s": elapsed,
-            "best_val": best, "best_checkpoint": str(best_path), "last_checkpoint": str(last_path),
-            "split": split, "obs_len": m.obs_len, "pred_len": m.pred_len}
+    return {
+        "status": status,
+        "epochs": epoch,
+        "total_epochs": config.epochs,
+        "elapsed_s": elapsed,
+        "best_val": best,
+        "best_checkpoint": str(best_path),
+        "last_checkpoint": str(last_path),
+        "split": split,
+        "obs_len": m.obs_len,
+        "pred_len": m.pred_len,
+    }
 
 
 def load_intent(checkpoint: str | os.PathLike, split: str | None) -> IntentPredictor:
@@ -201,6 +250,8 @@ def load_intent(checkpoint: str | os.PathLike, split: str | None) -> IntentPredi
     state = load_checkpoint(checkpoint, model_type=MODEL)
     trained_for = state.get("data_protocol", {}).get("split")
     if split is not None and trained_for not in (split, None):
-        raise GroupnavError(f"checkpoint {checkpoint} was trained for split {trained_for!r}, not {split!r}: "
-                            "its test scene was in that model's training data")
+        raise GroupnavError(
+            f"checkpoint {checkpoint} was trained for split {trained_for!r}, not {split!r}: "
+            "its test scene was in that model's training data"
+        )
     return IntentPredictor(intent_from_state(state, str(checkpoint)))

@@ -36,8 +36,13 @@ if AVAILABLE:
         ``first``: a zero state, c's input ignored), the output goes to rows h0 … h0 + d of
         h. The loops run over flat slices (offset indices would stop the SIMD code)."""
         r = gates.shape[1]
-        if (gates.shape[0] < g0 + 4 * d or c.shape[0] < c0 + d or h.shape[0] < h0 + d
-                or c.shape[1] != r or h.shape[1] != r):
+        if (
+            gates.shape[0] < g0 + 4 * d
+            or c.shape[0] < c0 + d
+            or h.shape[0] < h0 + d
+            or c.shape[1] != r
+            or h.shape[1] != r
+        ):
             raise ValueError("lstm_cell: the row ranges or column counts do not fit the arrays")
         n = d * r
         g = gates.reshape(-1)[g0 * r : (g0 + 4 * d) * r]
@@ -125,8 +130,14 @@ if AVAILABLE:
         needs the activations of many pairs in memory)."""
         p, m = per_j.shape
         d = w_out_t.shape[0]
-        if (pos.shape[0] != p or a.shape[1] != m or w_out_t.shape[1] != m or b_out.shape[0] != d
-                or out.shape[0] != p or out.shape[1] != d):
+        if (
+            pos.shape[0] != p
+            or a.shape[1] != m
+            or w_out_t.shape[1] != m
+            or b_out.shape[0] != d
+            or out.shape[0] != p
+            or out.shape[1] != d
+        ):
             raise ValueError("pool_net: array shapes do not fit")
         proj = np.empty((p, m), np.float32)  # a · pos of every agent
         for i in range(p):

@@ -38,8 +38,15 @@ class NaviGANConfig(NetworkSizes):
     mix: str = "attention"  # "attention" (original code) or "sum" (ablation)
 
     def __post_init__(self) -> None:
-        check_choices(self, {"noise_type": ("global", "ped"), "pooling": ("pool_net", "group"),
-                             "mix": ("attention", "sum"), "d_type": ("global", "local")})
+        check_choices(
+            self,
+            {
+                "noise_type": ("global", "ped"),
+                "pooling": ("pool_net", "group"),
+                "mix": ("attention", "sum"),
+                "d_type": ("global", "local"),
+            },
+        )
 
 
 def group_pool_weights(batch: AgentBatch) -> torch.Tensor:
@@ -98,7 +105,9 @@ class NaviGANGenerator(nn.Module):
         force = self.force_context(torch.cat([h_force, pooled], dim=1))
         return intent, force
 
-    def decode(self, batch: AgentBatch, context: tuple[torch.Tensor, torch.Tensor], noise: torch.Tensor) -> torch.Tensor:
+    def decode(
+        self, batch: AgentBatch, context: tuple[torch.Tensor, torch.Tensor], noise: torch.Tensor
+    ) -> torch.Tensor:
         c = self.config
         samples = noise.shape[0] // batch.num_agents
         intent, force = context
@@ -125,5 +134,7 @@ class NaviGANGenerator(nn.Module):
             out.append(rel)
         return torch.stack(out, dim=1).view(samples, batch.num_agents, c.pred_len, 2)
 
-    def forward(self, batch: AgentBatch, num_samples: int = 1, generator: torch.Generator | None = None) -> torch.Tensor:
+    def forward(
+        self, batch: AgentBatch, num_samples: int = 1, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
         return self.decode(batch, self.encode(batch), self.noise(batch, num_samples, generator))

@@ -14,8 +14,8 @@ from groupnav.predict.base import Predictor
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint
 from groupnav.predict.navigan import NaviGANConfig, NaviGANGenerator
-from groupnav.predict.weights import shipped_weights
 from groupnav.predict.sgan import SGANConfig, SGANDiscriminator, SGANGenerator, integrate
+from groupnav.predict.weights import shipped_weights
 
 if TYPE_CHECKING:
     from groupnav.groups.model import PairClassifier
@@ -47,8 +47,9 @@ def build_networks(config: SGANConfig | NaviGANConfig) -> tuple[nn.Module, SGAND
     return GENERATORS[type(config)](config), SGANDiscriminator(config)
 
 
-def same_group_flags(obs: np.ndarray, mask: np.ndarray, dt: float | None = None,
-                     model: PairClassifier | None = None) -> np.ndarray:
+def same_group_flags(
+    obs: np.ndarray, mask: np.ndarray, dt: float | None = None, model: PairClassifier | None = None
+) -> np.ndarray:
     """I_ij (W, N, N) bool of observed windows, from the group classifier ``model``
     (default: the shipped one trained on all five sequences); ``dt`` is the windows'
     real sample interval (default 0.4 s)."""
@@ -118,9 +119,15 @@ class GeneratorPredictor(Predictor):
             same_group = same_group_flags(obs, mask)
         if self.fast is not None and len(obs) == 1:
             return self.fast.predict(obs, mask, num_samples, goals, same_group, torch_gen)
-        batch = make_batch(obs, mask, c.obs_len, self.device, with_future=False,
-                           goals=goals if self.uses_goals else None,
-                           same_group=same_group if self.uses_groups else None)
+        batch = make_batch(
+            obs,
+            mask,
+            c.obs_len,
+            self.device,
+            with_future=False,
+            goals=goals if self.uses_goals else None,
+            same_group=same_group if self.uses_groups else None,
+        )
         with torch.inference_mode():
             positions = integrate(self.generator(batch, num_samples, torch_gen), batch.obs[:, -1])
         out = np.zeros((num_samples, *mask.shape, pred_len, 2))
@@ -128,8 +135,9 @@ class GeneratorPredictor(Predictor):
         return out
 
 
-def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike | None = None,
-                   fast: bool = True) -> GeneratorPredictor:
+def load_predictor(
+    model: str, split: str | None, checkpoint: str | os.PathLike | None = None, fast: bool = True
+) -> GeneratorPredictor:
     """A trained model: ``checkpoint`` if given, else the shipped weights for ``split``;
     ``fast``: single scenes take the numpy fast path."""
     if checkpoint is None:
@@ -144,7 +152,9 @@ def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike 
     state = load_checkpoint(checkpoint, model_type=model)
     lacking = [k for k in ("data_protocol", "model_config", "generator") if not isinstance(state.get(k), dict)]
     if lacking:
-        raise GroupnavError(f"checkpoint {checkpoint} lacks {', '.join(lacking)} (not written by `groupnav predict train`?)")
+        raise GroupnavError(
+            f"checkpoint {checkpoint} lacks {', '.join(lacking)} (not written by `groupnav predict train`?)"
+        )
     if split is not None and state["data_protocol"].get("split") not in (split, None):
         raise GroupnavError(
             f"checkpoint {checkpoint} was trained for split {state['data_protocol']['split']!r}, "
@@ -159,8 +169,10 @@ def load_predictor(model: str, split: str | None, checkpoint: str | os.PathLike 
         generator.load_state_dict(state["generator"])
     except RuntimeError as exc:  # missing, unexpected or wrongly shaped tensors: torch's second line says which
         lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-        raise GroupnavError(f"checkpoint {checkpoint}: its {model} weights do not fit the architecture it names "
-                            f"({lines[min(1, len(lines) - 1)]})") from None
+        raise GroupnavError(
+            f"checkpoint {checkpoint}: its {model} weights do not fit the architecture it names "
+            f"({lines[min(1, len(lines) - 1)]})"
+        ) from None
     bad = [k for k, v in state["generator"].items() if torch.is_floating_point(v) and not torch.isfinite(v).all()]
     if bad:
         raise GroupnavError(f"checkpoint {checkpoint}: non-finite (NaN or inf) weights in {', '.join(bad[:3])}")

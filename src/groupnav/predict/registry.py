@@ -6,15 +6,13 @@ shipped one for the split when ``checkpoint`` is None).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from groupnav.errors import GroupnavError, MissingWeights
 from groupnav.predict.base import Predictor
-from groupnav.predict.weights import shipped_weights
 from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
-
-
+from groupnav.predict.weights import shipped_weights
 
 
 @dataclass(frozen=True)
@@ -42,22 +40,35 @@ def _intent(split: str | None, checkpoint: str | None) -> Predictor:
             raise GroupnavError("model 'group-intent' needs --checkpoint or --weights SPLIT on your own files")
         path = shipped_weights("group-intent", split)
         if not path.is_file():
-            raise MissingWeights(f"no shipped group-intent weights for split {split!r} ({path.name}); train them with "
-                                 f"`groupnav predict train --model group-intent --split {split}` and pass --checkpoint")
+            raise MissingWeights(
+                f"no shipped group-intent weights for split {split!r} ({path.name}); train them with "
+                f"`groupnav predict train --model group-intent --split {split}` and pass --checkpoint"
+            )
         checkpoint = str(path)
     return load_intent(checkpoint, split)
 
 
 MODELS: dict[str, ModelSpec] = {
-    "linear": ModelSpec(lambda split, ckpt: LinearPredictor(), description="least-squares line through the observation"),
+    "linear": ModelSpec(
+        lambda split, ckpt: LinearPredictor(), description="least-squares line through the observation"
+    ),
     "cv": ModelSpec(lambda split, ckpt: ConstantVelocityPredictor(), description="constant velocity, deterministic"),
-    "cv-s": ModelSpec(lambda split, ckpt: NoisyHeadingCVPredictor(), description="constant velocity, heading noise 25°"),
+    "cv-s": ModelSpec(
+        lambda split, ckpt: NoisyHeadingCVPredictor(), description="constant velocity, heading noise 25°"
+    ),
     "sgan": ModelSpec(_neural("sgan"), neural=True, description="Social GAN 20V (no pooling)"),
-    "sgan-p": ModelSpec(_neural("sgan-p"), neural=True, description="Social GAN 20VP (pool_net at the end of observation)"),
-    "navigan": ModelSpec(_neural("navigan"), uses_goals=True, neural=True, description="Navi-GAN: intention + social force"),
-    "group-navigan": ModelSpec(_neural("group-navigan"), uses_goals=True, neural=True, description="Group-Navi GAN: group pooling"),
-    "group-intent": ModelSpec(_intent, neural=True,
-                              description="ours: a mixture of intentions from the observed scene, group attention"),
+    "sgan-p": ModelSpec(
+        _neural("sgan-p"), neural=True, description="Social GAN 20VP (pool_net at the end of observation)"
+    ),
+    "navigan": ModelSpec(
+        _neural("navigan"), uses_goals=True, neural=True, description="Navi-GAN: intention + social force"
+    ),
+    "group-navigan": ModelSpec(
+        _neural("group-navigan"), uses_goals=True, neural=True, description="Group-Navi GAN: group pooling"
+    ),
+    "group-intent": ModelSpec(
+        _intent, neural=True, description="ours: a mixture of intentions from the observed scene, group attention"
+    ),
 }
 
 

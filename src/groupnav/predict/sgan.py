@@ -50,7 +50,9 @@ class SGANConfig(NetworkSizes):
     pool_every_step: bool = False  # pool at every decoder step instead of once at the end of observation
 
     def __post_init__(self) -> None:
-        check_choices(self, {"noise_type": ("global", "ped"), "pooling": ("none", "pool_net"), "d_type": ("global", "local")})
+        check_choices(
+            self, {"noise_type": ("global", "ped"), "pooling": ("none", "pool_net"), "d_type": ("global", "local")}
+        )
 
 
 def check_choices(config, choices: dict[str, tuple[str, ...]]) -> None:
@@ -118,7 +120,9 @@ class PoolNet(nn.Module):
         per_j = pos_proj + h @ w_h.T + (w_pos @ self.embed.bias + self.hidden.bias)
         return pos_proj, per_j
 
-    def pair_features(self, h: torch.Tensor, pos: torch.Tensor, pair_i: torch.Tensor, pair_j: torch.Tensor) -> torch.Tensor:
+    def pair_features(
+        self, h: torch.Tensor, pos: torch.Tensor, pair_i: torch.Tensor, pair_j: torch.Tensor
+    ) -> torch.Tensor:
         pos_proj, per_j = self._per_agent(h, pos)
         pre = per_j[pair_j] - pos_proj[pair_i]
         return torch.relu(self.out(torch.relu(pre)))
@@ -210,7 +214,9 @@ class SGANGenerator(nn.Module):
                 h = self.step_mlp(torch.cat([h, self.step_pool(h, pos, rep.pair_i, rep.pair_j)], dim=1))
         return torch.stack(out, dim=1).view(samples, batch.num_agents, c.pred_len, 2)
 
-    def forward(self, batch: AgentBatch, num_samples: int = 1, generator: torch.Generator | None = None) -> torch.Tensor:
+    def forward(
+        self, batch: AgentBatch, num_samples: int = 1, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
         """(K, P, pred_len, 2) predicted displacements; the encoder runs once for all K."""
         return self.decode(batch, self.encode(batch), self.noise(batch, num_samples, generator))
 

@@ -16,10 +16,10 @@ from groupnav.data.splits import SPLITS, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError, MissingWeights
 from groupnav.eval.prediction import average_over_splits
-from groupnav.predict.evaluate import FUTURE_GOALS, evaluate_predictor
 from groupnav.groups.model import DEFAULT_MODEL_PATH, default_model, split_model, split_model_path
 from groupnav.predict.base import Predictor
 from groupnav.predict.baselines import NoisyHeadingCVPredictor, tune_heading_noise
+from groupnav.predict.evaluate import FUTURE_GOALS, evaluate_predictor
 from groupnav.predict.registry import build_predictor, model_spec
 from groupnav.predict.weights import shipped_weights
 
@@ -28,13 +28,83 @@ REDUCTION_TITLES = {"k1": "K=1", "scene_min": "best of {k}, scene-min", "per_ped
 
 # Published figures, 8 → 8, K = 20 scene-min unless the label says otherwise (design.md §3).
 REFERENCE_ROWS_8: list[tuple[str, dict[str, tuple[float, float]]]] = [
-    ("Linear (SGAN paper)", {"eth": (0.84, 1.60), "hotel": (0.35, 0.60), "univ": (0.56, 1.01), "zara1": (0.41, 0.74), "zara2": (0.53, 0.95), "avg": (0.54, 0.98)}),
-    ("Constant velocity, deterministic", {"eth": (0.67, 1.36), "hotel": (0.26, 0.48), "univ": (0.31, 0.67), "zara1": (0.25, 0.54), "zara2": (0.21, 0.45), "avg": (0.34, 0.70)}),
-    ("SGAN 20V-20, paper", {"eth": (0.61, 1.22), "hotel": (0.48, 0.95), "univ": (0.36, 0.75), "zara1": (0.21, 0.42), "zara2": (0.27, 0.54), "avg": (0.39, 0.78)}),
-    ("SGAN 20V-20, released models", {"eth": (0.58, 1.14), "hotel": (0.36, 0.71), "univ": (0.34, 0.70), "zara1": (0.21, 0.41), "zara2": (0.21, 0.43), "avg": (0.34, 0.68)}),
-    ("SGAN 20V-20, released models, per-ped min", {"eth": (0.49, 0.95), "hotel": (0.27, 0.53), "univ": (0.17, 0.31), "zara1": (0.13, 0.23), "zara2": (0.13, 0.24), "avg": (0.24, 0.45)}),
-    ("Navi-GAN (Group-Navi paper)", {"eth": (0.95, 1.64), "hotel": (0.43, 0.74), "univ": (0.85, 1.36), "zara1": (0.40, 0.66), "zara2": (0.47, 0.72), "avg": (0.62, 1.02)}),
-    ("Group-Navi GAN (paper; oracle goal)", {"eth": (1.33, 1.98), "hotel": (0.39, 0.93), "univ": (0.29, 0.68), "zara1": (0.21, 0.40), "zara2": (0.30, 0.85), "avg": (0.50, 0.96)}),
+    (
+        "Linear (SGAN paper)",
+        {
+            "eth": (0.84, 1.60),
+            "hotel": (0.35, 0.60),
+            "univ": (0.56, 1.01),
+            "zara1": (0.41, 0.74),
+            "zara2": (0.53, 0.95),
+            "avg": (0.54, 0.98),
+        },
+    ),
+    (
+        "Constant velocity, deterministic",
+        {
+            "eth": (0.67, 1.36),
+            "hotel": (0.26, 0.48),
+            "univ": (0.31, 0.67),
+            "zara1": (0.25, 0.54),
+            "zara2": (0.21, 0.45),
+            "avg": (0.34, 0.70),
+        },
+    ),
+    (
+        "SGAN 20V-20, paper",
+        {
+            "eth": (0.61, 1.22),
+            "hotel": (0.48, 0.95),
+            "univ": (0.36, 0.75),
+            "zara1": (0.21, 0.42),
+            "zara2": (0.27, 0.54),
+            "avg": (0.39, 0.78),
+        },
+    ),
+    (
+        "SGAN 20V-20, released models",
+        {
+            "eth": (0.58, 1.14),
+            "hotel": (0.36, 0.71),
+            "univ": (0.34, 0.70),
+            "zara1": (0.21, 0.41),
+            "zara2": (0.21, 0.43),
+            "avg": (0.34, 0.68),
+        },
+    ),
+    (
+        "SGAN 20V-20, released models, per-ped min",
+        {
+            "eth": (0.49, 0.95),
+            "hotel": (0.27, 0.53),
+            "univ": (0.17, 0.31),
+            "zara1": (0.13, 0.23),
+            "zara2": (0.13, 0.24),
+            "avg": (0.24, 0.45),
+        },
+    ),
+    (
+        "Navi-GAN (Group-Navi paper)",
+        {
+            "eth": (0.95, 1.64),
+            "hotel": (0.43, 0.74),
+            "univ": (0.85, 1.36),
+            "zara1": (0.40, 0.66),
+            "zara2": (0.47, 0.72),
+            "avg": (0.62, 1.02),
+        },
+    ),
+    (
+        "Group-Navi GAN (paper; oracle goal)",
+        {
+            "eth": (1.33, 1.98),
+            "hotel": (0.39, 0.93),
+            "univ": (0.29, 0.68),
+            "zara1": (0.21, 0.40),
+            "zara2": (0.30, 0.85),
+            "avg": (0.50, 0.96),
+        },
+    ),
 ]
 
 # The paper's "group percentage" column
@@ -55,8 +125,10 @@ def group_percentages(data_dir: str | os.PathLike | None = None) -> dict[str, fl
 
 def no_windows_error(where: str, config: WindowConfig) -> GroupnavError:
     """The error for test data (``where``: the splits or files) without a window of ``config``'s length."""
-    return GroupnavError(f"{where}: no test window of {config.seq_len} consecutive frames with >= "
-                         f"{config.min_peds} full-length pedestrians (--obs-len plus --pred-len too long?)")
+    return GroupnavError(
+        f"{where}: no test window of {config.seq_len} consecutive frames with >= "
+        f"{config.min_peds} full-length pedestrians (--obs-len plus --pred-len too long?)"
+    )
 
 
 def evaluate_split(
@@ -86,8 +158,10 @@ def evaluate_split(
     predictor: Predictor
     if tune_on_val:
         if model != "cv-s" or split is None:
-            raise GroupnavError("--tune-on-val tunes CV-S's heading noise on a split's validation files: "
-                                "use it with --model cv-s --split S")
+            raise GroupnavError(
+                "--tune-on-val tunes CV-S's heading noise on a split's validation files: "
+                "use it with --model cv-s --split S"
+            )
         degrees, scores = tune_heading_noise(load_split(split, "val", config, data_dir), num_samples, seed)
         predictor = NoisyHeadingCVPredictor(degrees)
         tuning = {"heading_std_deg": degrees, "val_per_ped_ade": {str(d): v for d, v in scores.items()}}
@@ -97,8 +171,9 @@ def evaluate_split(
     if getattr(predictor, "uses_groups", False):
         group_model = split_model(split) if split is not None else default_model()
         group_model_name = (split_model_path(split) if split is not None else DEFAULT_MODEL_PATH).name
-    sums = evaluate_predictor(predictor, windows, num_samples, goal_mode, np.random.default_rng(seed),
-                              group_model=group_model, kde=True)
+    sums = evaluate_predictor(
+        predictor, windows, num_samples, goal_mode, np.random.default_rng(seed), group_model=group_model, kde=True
+    )
     out: dict[str, object] = {
         "model": model,
         "split": split,
@@ -176,33 +251,47 @@ def build_table(
         stochastic = next(iter(done.values()))["samples"] > 1
         avg = average_over_splits(done) if len(done) == len(SPLITS) else None
         for reduction in ("k1", "scene_min", "per_ped") if stochastic else ("k1",):
-            rows.append({
-                "source": "ours",
-                "model": model,
-                "goal": goal,
-                **({"reads_future": FUTURE_GOALS[goal]} if goal in FUTURE_GOALS else {}),
-                "metric": reduction,
-                "samples": num_samples if stochastic else 1,
-                "splits": {s: (done[s][reduction] if s in done else None) for s in SPLITS},
-                "avg": None if avg is None else avg[reduction],
-            })
+            rows.append(
+                {
+                    "source": "ours",
+                    "model": model,
+                    "goal": goal,
+                    **({"reads_future": FUTURE_GOALS[goal]} if goal in FUTURE_GOALS else {}),
+                    "metric": reduction,
+                    "samples": num_samples if stochastic else 1,
+                    "splits": {s: (done[s][reduction] if s in done else None) for s in SPLITS},
+                    "avg": None if avg is None else avg[reduction],
+                }
+            )
     reference = []
     if config.obs_len == 8 and config.pred_len == 8:
         for label, figures in REFERENCE_ROWS_8:
-            reference.append({
-                "source": "reference",
-                "model": label,
-                "splits": {s: ({"ade": figures[s][0], "fde": figures[s][1]} if s in figures else None) for s in SPLITS},
-                "avg": {"ade": figures["avg"][0], "fde": figures["avg"][1]},
-            })
+            reference.append(
+                {
+                    "source": "reference",
+                    "model": label,
+                    "splits": {
+                        s: ({"ade": figures[s][0], "fde": figures[s][1]} if s in figures else None) for s in SPLITS
+                    },
+                    "avg": {"ade": figures["avg"][0], "fde": figures["avg"][1]},
+                }
+            )
     try:
         groups = group_percentages(data_dir)
     except GroupnavError as exc:  # the group annotations are a separate download
         groups = None
         missing.append(f"group percentages: {exc}")
-    return {"obs_len": config.obs_len, "pred_len": config.pred_len, "samples": num_samples, "seed": seed,
-            "rows": rows, "reference": reference, "group_percent": groups,
-            "paper_group_percent": PAPER_GROUP_PERCENT, "missing": list(dict.fromkeys(missing))}
+    return {
+        "obs_len": config.obs_len,
+        "pred_len": config.pred_len,
+        "samples": num_samples,
+        "seed": seed,
+        "rows": rows,
+        "reference": reference,
+        "group_percent": groups,
+        "paper_group_percent": PAPER_GROUP_PERCENT,
+        "missing": list(dict.fromkeys(missing)),
+    }
 
 
 def _cell(figure: dict | None) -> str:
@@ -221,8 +310,10 @@ def table_markdown(table: dict) -> str:
     for row in table["reference"]:
         cells = [_cell(row["splits"][s]) for s in SPLITS] + [_cell(row["avg"])]
         lines.append("| " + " | ".join(["reference", row["model"], "published", *cells]) + " |")
-    for source, label, pct in (("**ours**", "group % (labelled, `groups stats`)", table.get("group_percent")),
-                               ("reference", "group % (Group-Navi paper)", table.get("paper_group_percent"))):
+    for source, label, pct in (
+        ("**ours**", "group % (labelled, `groups stats`)", table.get("group_percent")),
+        ("reference", "group % (Group-Navi paper)", table.get("paper_group_percent")),
+    ):
         if pct:
             cells = [f"{pct[s]:.0f} %" for s in (*SPLITS, "avg")]
             lines.append("| " + " | ".join([source, label, "pedestrians in groups", *cells]) + " |")

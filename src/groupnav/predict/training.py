@@ -27,12 +27,12 @@ from tqdm import tqdm
 from groupnav.data.splits import check_split, load_split
 from groupnav.data.windows import WindowConfig
 from groupnav.errors import GroupnavError
-from groupnav.predict.evaluate import evaluate_predictor, goals_for
 from groupnav.groups.model import split_model
 from groupnav.overrides import coerce_value
 from groupnav.predict.augment import augment_windows, random_step_goals
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint, save_checkpoint
+from groupnav.predict.evaluate import evaluate_predictor, goals_for
 from groupnav.predict.losses import smoothed_bce, variety_loss
 from groupnav.predict.neural import GeneratorPredictor, build_networks, data_protocol, model_config, windows_same_group
 from groupnav.predict.sgan import integrate
@@ -102,17 +102,26 @@ class TrainConfig:
             if getattr(self, name) < 1:
                 raise GroupnavError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.train_goal == "random-step" and not 1 <= self.goal_step_min <= self.goal_step_max <= self.pred_len:
-            raise GroupnavError(f"goal steps must satisfy 1 <= goal_step_min <= goal_step_max <= pred_len "
-                                f"({self.pred_len}), got {self.goal_step_min} … {self.goal_step_max}")
+            raise GroupnavError(
+                f"goal steps must satisfy 1 <= goal_step_min <= goal_step_max <= pred_len "
+                f"({self.pred_len}), got {self.goal_step_min} … {self.goal_step_max}"
+            )
         if (self.train_horizon_min, self.train_horizon_max) != (0, 0) and not (
-                1 <= self.train_horizon_min <= self.train_horizon_max <= self.pred_len):
-            raise GroupnavError(f"train horizons must be 0, 0 (off) or 1 <= train_horizon_min <= train_horizon_max "
-                                f"<= pred_len ({self.pred_len}), got {self.train_horizon_min} … {self.train_horizon_max}")
+            1 <= self.train_horizon_min <= self.train_horizon_max <= self.pred_len
+        ):
+            raise GroupnavError(
+                f"train horizons must be 0, 0 (off) or 1 <= train_horizon_min <= train_horizon_max "
+                f"<= pred_len ({self.pred_len}), got {self.train_horizon_min} … {self.train_horizon_max}"
+            )
         if self.max_minutes < 0 or self.threads < 0:
-            raise GroupnavError(f"max_minutes and threads must be >= 0 (0: no limit, torch's default), got "
-                                f"{self.max_minutes} and {self.threads}")
+            raise GroupnavError(
+                f"max_minutes and threads must be >= 0 (0: no limit, torch's default), got "
+                f"{self.max_minutes} and {self.threads}"
+            )
         if not 0 < self.scale_min <= self.scale_max:
-            raise GroupnavError(f"scales must satisfy 0 < scale_min <= scale_max, got {self.scale_min} … {self.scale_max}")
+            raise GroupnavError(
+                f"scales must satisfy 0 < scale_min <= scale_max, got {self.scale_min} … {self.scale_max}"
+            )
 
 
 def _recipes_dir() -> Path:
@@ -144,7 +153,9 @@ def load_train_config(path: str | os.PathLike | None = None, overrides: Sequence
         try:
             values = tomllib.loads(path.read_text())
         except FileNotFoundError:
-            raise GroupnavError(f"config file {path} does not exist; shipped recipes: {', '.join(recipe_names())}") from None
+            raise GroupnavError(
+                f"config file {path} does not exist; shipped recipes: {', '.join(recipe_names())}"
+            ) from None
         except tomllib.TOMLDecodeError as exc:
             raise GroupnavError(f"{path}: invalid TOML: {exc}") from None
         # TOML cannot hold both model = "sgan" and a [model] table
@@ -156,7 +167,9 @@ def load_train_config(path: str | os.PathLike | None = None, overrides: Sequence
         values["model_overrides"] = dict(network)
         for key in values:
             if key not in known:
-                raise GroupnavError(f"{path}: unknown key {key!r}; valid: {', '.join(k for k in known if k != 'model_overrides')}, [network]")
+                raise GroupnavError(
+                    f"{path}: unknown key {key!r}; valid: {', '.join(k for k in known if k != 'model_overrides')}, [network]"
+                )
     values.setdefault("model_overrides", {})
     for item in overrides:
         key, sep, raw = item.partition("=")
@@ -268,8 +281,9 @@ def train_step(generator, discriminator, opt_g, opt_d, batch, config: TrainConfi
     return losses
 
 
-def _batch_windows(config: TrainConfig, windows, idx: np.ndarray, goals: np.ndarray | None, random_goals: bool,
-                   iteration: int) -> tuple[np.ndarray, np.ndarray | None]:
+def _batch_windows(
+    config: TrainConfig, windows, idx: np.ndarray, goals: np.ndarray | None, random_goals: bool, iteration: int
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The windows of one batch with the recipe's goals, augmentations and horizon, drawn
     from (seed, iteration): a resumed run sees the same batches."""
     rng = np.random.default_rng([config.seed, iteration, 1])
@@ -278,8 +292,9 @@ def _batch_windows(config: TrainConfig, windows, idx: np.ndarray, goals: np.ndar
         goals = random_step_goals(traj, config.obs_len, (config.goal_step_min, config.goal_step_max), rng)
     elif goals is not None:
         goals = goals[idx]
-    traj, goals = augment_windows(traj, mask, config.obs_len, goals, rng, config.mirror_flip,
-                                  (config.scale_min, config.scale_max))
+    traj, goals = augment_windows(
+        traj, mask, config.obs_len, goals, rng, config.mirror_flip, (config.scale_min, config.scale_max)
+    )
     if config.train_horizon_max > 0:
         traj = traj[:, :, : config.obs_len + int(rng.integers(config.train_horizon_min, config.train_horizon_max + 1))]
     return traj, goals
@@ -288,8 +303,14 @@ def _batch_windows(config: TrainConfig, windows, idx: np.ndarray, goals: np.ndar
 RUN_FILES = ("best.pt", "last.pt", "log.jsonl")
 
 
-def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
-          data_dir: str | os.PathLike | None = None, progress: bool = True, force: bool = False) -> dict:
+def train(
+    config: TrainConfig,
+    out_dir: str | os.PathLike,
+    resume: bool = False,
+    data_dir: str | os.PathLike | None = None,
+    progress: bool = True,
+    force: bool = False,
+) -> dict:
     """Train; returns a summary with the best validation metrics and timing.
 
     A run folder that already holds a run is continued only with ``resume`` and
@@ -299,8 +320,10 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
     existing = [name for name in RUN_FILES if (out / name).exists()]
     if existing and not resume:
         if not force:
-            raise GroupnavError(f"--out {out} already holds a run ({', '.join(existing)}); pass --resume to "
-                                "continue it, --force to start afresh, or another --out")
+            raise GroupnavError(
+                f"--out {out} already holds a run ({', '.join(existing)}); pass --resume to "
+                "continue it, --force to start afresh, or another --out"
+            )
         for name in existing:
             (out / name).unlink()
     out.mkdir(parents=True, exist_ok=True)
@@ -311,7 +334,9 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
     windows_cfg = WindowConfig(obs_len=config.obs_len, pred_len=config.pred_len)
     train_set = load_split(config.split, "train", windows_cfg, data_dir)
     val_set = load_split(config.split, "val", windows_cfg, data_dir)
-    arch = model_config(config.model, {**config.model_overrides, "obs_len": config.obs_len, "pred_len": config.pred_len})
+    arch = model_config(
+        config.model, {**config.model_overrides, "obs_len": config.obs_len, "pred_len": config.pred_len}
+    )
     generator, discriminator = build_networks(arch)
     generator.to(device)
     discriminator.to(device)
@@ -364,7 +389,11 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
         idx = order[step * config.batch_size : (step + 1) * config.batch_size]
         traj, goals = _batch_windows(config, train_set, idx, train_goals, random_goals, iteration)
         batch = make_batch(
-            traj, train_set.mask[idx], config.obs_len, device, goals=goals,
+            traj,
+            train_set.mask[idx],
+            config.obs_len,
+            device,
+            goals=goals,
             same_group=None if same_group is None else same_group[idx],
         )
         losses = train_step(generator, discriminator, opt_g, opt_d, batch, config, noise)
@@ -383,25 +412,42 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, resume: bool = False,
         over_budget = config.max_minutes > 0 and elapsed > 60 * config.max_minutes
         if iteration % config.eval_every == 0 or iteration == total or over_budget:
             metrics = evaluate_predictor(
-                GeneratorPredictor(config.model, generator, str(device)), val_set, config.val_samples,
-                goal_mode=goal_mode, rng=np.random.default_rng(config.seed), group_model=group_model,
+                GeneratorPredictor(config.model, generator, str(device)),
+                val_set,
+                config.val_samples,
+                goal_mode=goal_mode,
+                rng=np.random.default_rng(config.seed),
+                group_model=group_model,
             ).means()
             generator.train()
             score = metrics[config.select_metric.rsplit("_", 1)[0]][config.select_metric.rsplit("_", 1)[1]]
-            record = {"iteration": iteration, "epoch": iteration / per_epoch, "elapsed_s": elapsed,
-                      "losses": dict(losses), "val": metrics}
+            record = {
+                "iteration": iteration,
+                "epoch": iteration / per_epoch,
+                "elapsed_s": elapsed,
+                "losses": dict(losses),
+                "val": metrics,
+            }
             history.append(record)
             log.write(json.dumps(record) + "\n")
             log.flush()
             if score < best:
                 best = score
                 save_checkpoint({**networks_state(), "iteration": iteration, "metrics": {"val": metrics}}, best_path)
-            save_checkpoint({
-                **networks_state(),
-                "optim_g": opt_g.state_dict(), "optim_d": opt_d.state_dict(), "noise_state": noise.get_state(),
-                "iteration": iteration, "best_metric": best, "history": history, "elapsed_s": elapsed,
-                "metrics": {"val": metrics},
-            }, last_path)
+            save_checkpoint(
+                {
+                    **networks_state(),
+                    "optim_g": opt_g.state_dict(),
+                    "optim_d": opt_d.state_dict(),
+                    "noise_state": noise.get_state(),
+                    "iteration": iteration,
+                    "best_metric": best,
+                    "history": history,
+                    "elapsed_s": elapsed,
+                    "metrics": {"val": metrics},
+                },
+                last_path,
+            )
             bar.set_description(f"train {config.model} {config.split} val {config.select_metric} {score:.3f}")
             if over_budget:
                 status = "stopped: time budget"

@@ -5,9 +5,9 @@ The navigation loop uses :class:`World` (``step(Command)``, ``scan()``,
 """
 
 from groupnav.core.forces import SocialForceParams
+from groupnav.core.motion import Command, RobotLimits
 from groupnav.sim.crowd import Crowd
 from groupnav.sim.lidar import Lidar, LidarConfig
-from groupnav.core.motion import Command, RobotLimits
 from groupnav.sim.robot import Robot, drive_to_goal
 from groupnav.sim.scenario import (
     GroupSpec,
@@ -24,7 +24,25 @@ from groupnav.sim.scenario import (
 from groupnav.sim.world import GroundTruth, PoseNoise, World
 
 __all__ = [
-    "Command", "Crowd", "GroundTruth", "GroupSpec", "Lidar", "LidarConfig", "PoseNoise", "Robot", "RobotLimits",
-    "RobotSpec", "Scenario", "ScenarioWarning", "SocialForceParams", "SpeedDist", "World", "builtin_names",
-    "drive_to_goal", "load_scenario", "parse_scenario", "place", "random_scenario",
+    "Command",
+    "Crowd",
+    "GroundTruth",
+    "GroupSpec",
+    "Lidar",
+    "LidarConfig",
+    "PoseNoise",
+    "Robot",
+    "RobotLimits",
+    "RobotSpec",
+    "Scenario",
+    "ScenarioWarning",
+    "SocialForceParams",
+    "SpeedDist",
+    "World",
+    "builtin_names",
+    "drive_to_goal",
+    "load_scenario",
+    "parse_scenario",
+    "place",
+    "random_scenario",
 ]

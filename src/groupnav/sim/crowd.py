@@ -46,8 +46,16 @@ class Agents:
 class Crowd:
     """Pedestrian state (one row each) and its integration; ``ids`` change when a walker respawns."""
 
-    def __init__(self, positions: np.ndarray, goals: np.ndarray, speeds: np.ndarray, radii: np.ndarray,
-                 group: np.ndarray, segments: np.ndarray, params: SocialForceParams | None = None) -> None:
+    def __init__(
+        self,
+        positions: np.ndarray,
+        goals: np.ndarray,
+        speeds: np.ndarray,
+        radii: np.ndarray,
+        group: np.ndarray,
+        segments: np.ndarray,
+        params: SocialForceParams | None = None,
+    ) -> None:
         self.params = params or SocialForceParams()
         self.pos = np.array(positions, float).reshape(-1, 2)
         self.goal = np.array(goals, float).reshape(-1, 2)
@@ -123,8 +131,9 @@ class Crowd:
         inv = 1.0 / np.maximum(dist, 1e-9)
         ex, ey = dx * inv, dy * inv
 
-        tx, ty, slow, turn = interaction_terms(ex, ey, dist, vel[:, 0:1] - src_v[None, :, 0],
-                                               vel[:, 1:2] - src_v[None, :, 1], p)
+        tx, ty, slow, turn = interaction_terms(
+            ex, ey, dist, vel[:, 0:1] - src_v[None, :, 0], vel[:, 1:2] - src_v[None, :, 1], p
+        )
         # contact spring on the gap, folded into the same sums
         gap = dist - rad[:, None] - src_r[None, :]
         self._gaps = gap[:, :n]  # kept so that the projection can skip pairs that cannot touch

@@ -16,7 +16,6 @@ import numpy as np
 
 from groupnav.errors import GroupnavError, check_ranges
 
-
 MAX_BEAMS = 100_000
 
 
@@ -37,23 +36,31 @@ class LidarConfig:
     step_length: float = 0.7  # m walked per full gait cycle
 
     def __post_init__(self) -> None:
-        check_ranges(self, "lidar", positive=("fov_deg", "resolution_deg", "range_max", "body_scale", "leg_radius",
-                                              "step_length"),
-                     non_negative=("range_min", "noise_std", "leg_offset", "stride"))
+        check_ranges(
+            self,
+            "lidar",
+            positive=("fov_deg", "resolution_deg", "range_max", "body_scale", "leg_radius", "step_length"),
+            non_negative=("range_min", "noise_std", "leg_offset", "stride"),
+        )
         if self.fov_deg / self.resolution_deg > MAX_BEAMS:  # each scan's arrays are one entry per beam
-            raise GroupnavError(f"lidar: fov_deg / resolution_deg ({self.fov_deg} / {self.resolution_deg}) makes more "
-                                f"than {MAX_BEAMS} beams")
+            raise GroupnavError(
+                f"lidar: fov_deg / resolution_deg ({self.fov_deg} / {self.resolution_deg}) makes more "
+                f"than {MAX_BEAMS} beams"
+            )
         if self.range_min >= self.range_max or self.fov_deg > 360:
-            raise GroupnavError(f"lidar: range_min ({self.range_min}) must be below range_max ({self.range_max}) and "
-                                f"fov_deg ({self.fov_deg}) at most 360")
+            raise GroupnavError(
+                f"lidar: range_min ({self.range_min}) must be below range_max ({self.range_max}) and "
+                f"fov_deg ({self.fov_deg}) at most 360"
+            )
 
     def angles(self) -> np.ndarray:
         n = int(round(self.fov_deg / self.resolution_deg))
         return np.radians(-self.fov_deg / 2 + self.resolution_deg * np.arange(n))
 
 
-def body_circles(config: LidarConfig, positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
-                 walked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def body_circles(
+    config: LidarConfig, positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray, walked: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Circle centres ``(C, 2)`` and radii ``(C,)`` that the beams see for the given people."""
     if not config.legs:
         return positions, radii * config.body_scale
@@ -65,8 +72,9 @@ def body_circles(config: LidarConfig, positions: np.ndarray, velocities: np.ndar
     return legs, np.full(len(legs), config.leg_radius)
 
 
-def _beams_in_arcs(start: np.ndarray, width: np.ndarray, res: float, n_beams: int,
-                   full_circle: bool) -> tuple[np.ndarray, np.ndarray]:
+def _beams_in_arcs(
+    start: np.ndarray, width: np.ndarray, res: float, n_beams: int, full_circle: bool
+) -> tuple[np.ndarray, np.ndarray]:
     """(object, beam) index pairs for every beam whose angle lies in an object's arc.
 
     Arcs start at ``start`` (radians from the first beam) and span ``width``.
@@ -91,8 +99,9 @@ class Lidar:
         self.res = math.radians(config.resolution_deg)
         self.full_circle = config.fov_deg >= 360.0
 
-    def cast(self, origin: np.ndarray, yaw: float, segments: np.ndarray, centres: np.ndarray,
-             radii: np.ndarray) -> np.ndarray:
+    def cast(
+        self, origin: np.ndarray, yaw: float, segments: np.ndarray, centres: np.ndarray, radii: np.ndarray
+    ) -> np.ndarray:
         """Noise-free range of every beam (``inf`` when nothing lies within ``range_max``).
 
         Objects are rotated into the sensor frame; each wall segment and each

@@ -46,8 +46,9 @@ class Robot:
         self.pose[:] = (x, y, math.atan2(math.sin(th2), math.cos(th2)))
 
 
-def drive_to_goal(pose: np.ndarray, goal: np.ndarray, limits: RobotLimits, tolerance: float = 0.3,
-                  heading_gain: float = 2.0) -> Command:
+def drive_to_goal(
+    pose: np.ndarray, goal: np.ndarray, limits: RobotLimits, tolerance: float = 0.3, heading_gain: float = 2.0
+) -> Command:
     """Straight-to-goal controller (no obstacle avoidance), the stand-in until planners exist.
 
     Turns toward the goal with a proportional yaw rate and drives at full speed

@@ -224,8 +224,12 @@ def place(scenario: Scenario, rng: np.random.Generator | None = None, max_tries:
         placement = Placement(z, z, np.zeros(0), np.zeros(0), np.zeros(0, int), np.zeros(0, int))
     else:
         placement = Placement(
-            np.concatenate(out_pos), np.concatenate(out_goal), np.concatenate(out_speed),
-            np.concatenate(out_r), np.concatenate(out_group), np.concatenate(out_spec),
+            np.concatenate(out_pos),
+            np.concatenate(out_goal),
+            np.concatenate(out_speed),
+            np.concatenate(out_r),
+            np.concatenate(out_group),
+            np.concatenate(out_spec),
         )
     _warn_unreachable(scenario, placement, segs)  # the robot's goal too, among no walkers
     return placement
@@ -233,7 +237,12 @@ def place(scenario: Scenario, rng: np.random.Generator | None = None, max_tries:
 
 def _start_problem(label, starts, radii, segs, area, taken_pos, taken_r, taken_label) -> str:
     w, h = area
-    outside = (starts[:, 0] - radii < 0) | (starts[:, 0] + radii > w) | (starts[:, 1] - radii < 0) | (starts[:, 1] + radii > h)
+    outside = (
+        (starts[:, 0] - radii < 0)
+        | (starts[:, 0] + radii > w)
+        | (starts[:, 1] - radii < 0)
+        | (starts[:, 1] + radii > h)
+    )
     if outside.any():
         m = int(np.flatnonzero(outside)[0])
         return f"{label} member {m} starts at {starts[m].round(2).tolist()}, outside the {w} m x {h} m area"
@@ -280,17 +289,24 @@ def _warn_unreachable(scenario: Scenario, placement: Placement, segs: np.ndarray
         m = placement.spec_index == k
         walk = np.linalg.norm(placement.goals[m].mean(axis=0) - placement.positions[m].mean(axis=0))
         if walk < 2 * scenario.goal_tolerance:
-            warnings.warn(f"scenario '{scenario.name}': {specs[k][0]} starts {walk:.2f} m from its goal",
-                          ScenarioWarning, stacklevel=3)
+            warnings.warn(
+                f"scenario '{scenario.name}': {specs[k][0]} starts {walk:.2f} m from its goal",
+                ScenarioWarning,
+                stacklevel=3,
+            )
         if ((s_lab[m] != g_lab[m]) | (g_lab[m] == 0)).any():
             warnings.warn(
                 f"scenario '{scenario.name}': {specs[k][0]} cannot reach its goal through the free space",
-                ScenarioWarning, stacklevel=3,
+                ScenarioWarning,
+                stacklevel=3,
             )
     rs, rg = label_of(np.asarray(scenario.robot.start, float)), label_of(np.asarray(scenario.robot.goal, float))
     if rs != rg or rg == 0:
-        warnings.warn(f"scenario '{scenario.name}': the robot cannot reach its goal through the free space",
-                      ScenarioWarning, stacklevel=3)
+        warnings.warn(
+            f"scenario '{scenario.name}': the robot cannot reach its goal through the free space",
+            ScenarioWarning,
+            stacklevel=3,
+        )
 
 
 # --------------------------------------------------------------------------- TOML reading
@@ -323,11 +339,15 @@ class _Table:
             return default
         return self.data[key]
 
-    def number(self, key: str, default: Any = ..., lo: float | None = None, hi: float | None = None,
-               strict_lo: bool = False) -> float:
+    def number(
+        self, key: str, default: Any = ..., lo: float | None = None, hi: float | None = None, strict_lo: bool = False
+    ) -> float:
         v = self.get(key, default)
-        expected = "a number" + (f" {'>' if strict_lo else '>='} {lo}" if lo is not None else "") + (
-            f" and <= {hi}" if hi is not None else "")
+        expected = (
+            "a number"
+            + (f" {'>' if strict_lo else '>='} {lo}" if lo is not None else "")
+            + (f" and <= {hi}" if hi is not None else "")
+        )
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise self._fail(key, expected, v)
         if lo is not None and (v < lo or (strict_lo and v == lo)) or hi is not None and v > hi:
@@ -337,8 +357,11 @@ class _Table:
     def integer(self, key: str, default: Any = ..., lo: int | None = None, hi: int | None = None) -> int:
         v = self.get(key, default)
         if isinstance(v, bool) or not isinstance(v, int) or (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise self._fail(key, "an integer" + (f" >= {lo}" if lo is not None else "") + (
-                f" and <= {hi}" if hi is not None else ""), v)
+            raise self._fail(
+                key,
+                "an integer" + (f" >= {lo}" if lo is not None else "") + (f" and <= {hi}" if hi is not None else ""),
+                v,
+            )
         return int(v)
 
     def boolean(self, key: str, default: Any = ...) -> bool:
@@ -357,8 +380,11 @@ class _Table:
         v = self.get(key, default)
         if v is None:
             return None
-        ok = isinstance(v, list) and len(v) == n and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+        ok = (
+            isinstance(v, list)
+            and len(v) == n
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+        )
         if not ok:
             raise self._fail(key, f"an array of {n} numbers", v)
         return tuple(float(x) for x in v)
@@ -392,7 +418,9 @@ def _point_in_area(t: _Table, key: str, area: tuple[float, float], default: Any 
 def _read_group(t: _Table, area: tuple[float, float], individual: bool) -> GroupSpec:
     size = 1 if individual else t.integer("size", lo=2, hi=MAX_PEOPLE)
     start = _point_in_area(t, "start", area, None)
-    region = cast("tuple[float, float, float, float] | None", t.vector("start_region", 4, None)) if not individual else None
+    region = (
+        cast("tuple[float, float, float, float] | None", t.vector("start_region", 4, None)) if not individual else None
+    )
     if (start is None) == (region is None):
         what = "'start'" if individual else "exactly one of 'start' or 'start_region'"
         raise GroupnavError(f"{t.source}: '{t.path}' needs {what}")
@@ -427,8 +455,10 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     if not is_safe_name(name):
         raise t._fail("name", "a name with no path separator (it names the output files)", name)
     at = t.table("area")
-    area = (at.number("width", lo=0.5, hi=MAX_SIDE, strict_lo=True),
-            at.number("height", lo=0.5, hi=MAX_SIDE, strict_lo=True))
+    area = (
+        at.number("width", lo=0.5, hi=MAX_SIDE, strict_lo=True),
+        at.number("height", lo=0.5, hi=MAX_SIDE, strict_lo=True),
+    )
     boundary = at.boolean("boundary_walls", True)
     at.finish()
     walls = []
@@ -475,8 +505,9 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
 def check_steps(duration: float, dt: float, what: str) -> None:
     """Refuse an episode of more than MAX_STEPS steps, naming ``what`` set it."""
     if duration / dt > MAX_STEPS:
-        raise GroupnavError(f"{what} ({duration:g} s / {dt:g} s) makes {math.ceil(duration / dt)} steps; at most "
-                            f"{MAX_STEPS}")
+        raise GroupnavError(
+            f"{what} ({duration:g} s / {dt:g} s) makes {math.ceil(duration / dt)} steps; at most {MAX_STEPS}"
+        )
 
 
 def _builtin_dir():
@@ -505,8 +536,10 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
         if not res.is_file():
             files = ", ".join(n for n in builtin_names() if n != "random")
             if text_name == "random":
-                raise GroupnavError(f"scenario 'random' is drawn only by `groupnav sim` (with --groups and --group-size); "
-                                    f"here give a TOML path (write one with its groups) or one of {files}")
+                raise GroupnavError(
+                    f"scenario 'random' is drawn only by `groupnav sim` (with --groups and --group-size); "
+                    f"here give a TOML path (write one with its groups) or one of {files}"
+                )
             raise GroupnavError(f"unknown scenario '{text_name}': give a TOML path or one of {files}")
         source, raw = f"built-in scenario {text_name}", res.read_bytes()
     try:
@@ -517,8 +550,9 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
     return scenario if seed is None else replace(scenario, seed=seed)
 
 
-def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[float, float] = (20.0, 10.0),
-                    duration: float = 30.0) -> Scenario:
+def random_scenario(
+    n_groups: int, group_size: int, seed: int = 0, area: tuple[float, float] = (20.0, 10.0), duration: float = 30.0
+) -> Scenario:
     """``n_groups`` groups of ``group_size`` at random, non-overlapping starts with random headings.
 
     The robot crosses the long side; group centres are drawn until no two
@@ -526,8 +560,10 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
     so the result always places. Raises if the area cannot hold them.
     """
     if n_groups < 0 or group_size < 1 or n_groups * group_size > MAX_PEOPLE:
-        raise GroupnavError(f"--groups must be >= 0 and --group-size >= 1, at most {MAX_PEOPLE} people in all, got "
-                            f"{n_groups} and {group_size}")
+        raise GroupnavError(
+            f"--groups must be >= 0 and --group-size >= 1, at most {MAX_PEOPLE} people in all, got "
+            f"{n_groups} and {group_size}"
+        )
     rng = np.random.default_rng(seed)
     w, h = area
     spacing, rmax = GroupSpec.spacing, GroupSpec.radius[1]
@@ -560,7 +596,8 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
                 raise GroupnavError(
                     f"cannot place {n_groups} groups of {group_size} without overlap in {w} m x {h} m: only {k} "
                     f"fit, each kept {2 * half:.2f} m from the others (give fewer or smaller groups, or a larger "
-                    "area)")
+                    "area)"
+                )
             c = grid[rng.choice(np.flatnonzero(free))]
         if grid is not None and free is not None:
             free &= np.linalg.norm(grid - c, axis=1) >= 2 * half
@@ -574,6 +611,13 @@ def random_scenario(n_groups: int, group_size: int, seed: int = 0, area: tuple[f
         specs.append(GroupSpec(size=group_size, start=(float(c[0]), float(c[1])), heading_deg=heading))
     groups = tuple(s for s in specs if s.size > 1)
     individuals = tuple(s for s in specs if s.size == 1)
-    return Scenario(name=f"random-{n_groups}x{group_size}", area=area, robot=robot, groups=groups,
-                    individuals=individuals, duration=duration, seed=seed,
-                    description=f"{n_groups} random groups of {group_size}")
+    return Scenario(
+        name=f"random-{n_groups}x{group_size}",
+        area=area,
+        robot=robot,
+        groups=groups,
+        individuals=individuals,
+        duration=duration,
+        seed=seed,
+        description=f"{n_groups} random groups of {group_size}",
+    )

@@ -99,7 +99,8 @@ class MotAccumulator:
             "motp": self.dist_sum / self.matches if self.matches else float("nan"),
             "id_switches": self.id_switches,
             "id_switches_per_100_track_s": 100.0 * self.id_switches / self.track_seconds
-            if self.track_seconds else float("nan"),
+            if self.track_seconds
+            else float("nan"),
             "recall": self.matches / n,
             "precision": self.matches / max(self.matches + self.false_positives, 1),
             "misses": self.misses,
@@ -109,8 +110,9 @@ class MotAccumulator:
         }
 
 
-def run_tracking_episode(world: World, perception: Perception, radius: float = 10.0,
-                         threshold: float = 0.5, stop_at_goal: bool = True) -> dict:
+def run_tracking_episode(
+    world: World, perception: Perception, radius: float = 10.0, threshold: float = 0.5, stop_at_goal: bool = True
+) -> dict:
     """Drives the robot straight to its goal, tracking from scans; scores the tracks each scan.
 
     Runs until the scenario's duration, or until the robot reaches its goal when

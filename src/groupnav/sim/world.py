@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groupnav.core.forces import SocialForceParams
+from groupnav.core.motion import Command, RobotLimits
 from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan
-from groupnav.core.forces import SocialForceParams
 from groupnav.sim.crowd import Agents, Crowd
 from groupnav.sim.lidar import Lidar, LidarConfig, add_noise, body_circles
-from groupnav.core.motion import Command, RobotLimits
 from groupnav.sim.robot import Robot
 from groupnav.sim.scenario import Scenario, place
 
@@ -61,9 +61,15 @@ class World:
     the same seed gives the same episode.
     """
 
-    def __init__(self, scenario: Scenario, lidar: LidarConfig | None = None, pose_noise: PoseNoise | None = None,
-                 params: SocialForceParams | None = None, seed: int | None = None,
-                 respawn_ghost: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        lidar: LidarConfig | None = None,
+        pose_noise: PoseNoise | None = None,
+        params: SocialForceParams | None = None,
+        seed: int | None = None,
+        respawn_ghost: np.ndarray | None = None,
+    ) -> None:
         """``respawn_ghost`` (T, 2): with an invisible robot, where a robot was after each step
         of another run; respawns keep ``respawn_clearance`` from it as they did from that
         robot, so a counterfactual run is not released from the holds the robot caused
@@ -83,8 +89,11 @@ class World:
         self._next_id = len(s.positions)
         rs = scenario.robot
         limits = RobotLimits(rs.max_speed, math.radians(rs.max_yaw_rate_deg), rs.max_accel, rs.radius)
-        yaw = math.radians(rs.yaw_deg) if rs.yaw_deg is not None else math.atan2(
-            rs.goal[1] - rs.start[1], rs.goal[0] - rs.start[0])
+        yaw = (
+            math.radians(rs.yaw_deg)
+            if rs.yaw_deg is not None
+            else math.atan2(rs.goal[1] - rs.start[1], rs.goal[0] - rs.start[0])
+        )
         self.robot = Robot(rs.start[0], rs.start[1], yaw, limits)
         self.robot_goal = np.asarray(rs.goal, float)
         self.t = 0.0
@@ -184,8 +193,17 @@ class World:
     def ground_truth(self) -> GroundTruth:
         c = self.crowd
         r = self.robot
-        return GroundTruth(self.t, c.ids.copy(), c.pos.copy(), c.vel.copy(), c.radius.copy(), c.group.copy(),
-                           r.pose.copy(), np.array([r.v, r.omega]), r.limits.radius)
+        return GroundTruth(
+            self.t,
+            c.ids.copy(),
+            c.pos.copy(),
+            c.vel.copy(),
+            c.radius.copy(),
+            c.group.copy(),
+            r.pose.copy(),
+            np.array([r.v, r.omega]),
+            r.limits.radius,
+        )
 
     def robot_at_goal(self, tolerance: float = 0.3) -> bool:
         return bool(np.linalg.norm(self.robot.position - self.robot_goal) < tolerance)

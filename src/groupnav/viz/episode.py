@@ -19,7 +19,13 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # no
 from groupnav.errors import GroupnavError  # noqa: E402
 from groupnav.eval.navigation import EpisodeTrace  # noqa: E402
 
-ROBOT_COLOURS = {"direct": "#e6a100", "group-navigan": "#d62728", "navigan": "#9467bd", "sgan": "#8c564b", "cv": "#17becf"}
+ROBOT_COLOURS = {
+    "direct": "#e6a100",
+    "group-navigan": "#d62728",
+    "navigan": "#9467bd",
+    "sgan": "#8c564b",
+    "cv": "#17becf",
+}
 GROUP_CMAP = plt.get_cmap("tab10")
 RING_RADIUS = 0.45  # m, around a followed person: clear of the disc (radius ≤ 0.3 m)
 
@@ -34,8 +40,9 @@ def _walls(ax, segments: np.ndarray | None) -> None:
             ax.plot([x0, x1], [y0, y1], color="black", lw=1.5)
 
 
-def plot_trajectories(traces: dict[str, EpisodeTrace], out: str | Path, segments: np.ndarray | None = None,
-                      title: str = "") -> Path:
+def plot_trajectories(
+    traces: dict[str, EpisodeTrace], out: str | Path, segments: np.ndarray | None = None, title: str = ""
+) -> Path:
     """One figure: every pedestrian of the first trace and each planner's robot path."""
     out = Path(out)
     fig, ax = plt.subplots(figsize=(9, 5))
@@ -65,9 +72,16 @@ def plot_trajectories(traces: dict[str, EpisodeTrace], out: str | Path, segments
     return out
 
 
-def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None = None,
-            segments: np.ndarray | None = None, every: int = 2, fps: int = 10, title: str = "",
-            followed: list[np.ndarray] | None = None) -> Path:
+def animate(
+    trace: EpisodeTrace,
+    out: str | Path,
+    waypoints: np.ndarray | None = None,
+    segments: np.ndarray | None = None,
+    every: int = 2,
+    fps: int = 10,
+    title: str = "",
+    followed: list[np.ndarray] | None = None,
+) -> Path:
     """A GIF (or, by the file name, an MP4) of one episode: people as discs in group colours,
     the robot, its waypoint, and rings on the tracks of the group it follows (``followed``:
     per step (K, 2), as ``EpisodeResult.followed``)."""
@@ -98,7 +112,7 @@ def animate(trace: EpisodeTrace, out: str | Path, waypoints: np.ndarray | None =
         xy = trace.ped_xy[t]
         ok = np.isfinite(xy).all(1)
         people.set_offsets(xy[ok] if ok.any() else np.zeros((0, 2)))
-        people.set_sizes((np.pi * (trace.ped_radius[ok] * scale) ** 2))
+        people.set_sizes(np.pi * (trace.ped_radius[ok] * scale) ** 2)
         people.set_color([c for c, o in zip(colours, ok) if o])
         robot.center = tuple(trace.robot_xy[t])
         path.set_data(trace.robot_xy[: t + 1, 0], trace.robot_xy[: t + 1, 1])

@@ -8,19 +8,27 @@ its odometry (v, ω), the goal, the confirmed tracks and the scan.
 
 from __future__ import annotations
 
-from typing import Callable, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
+from groupnav.core.motion import Command, RobotLimits
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.classical.orca import OrcaConfig, OrcaController
 from groupnav.planning.classical.social_force import SocialForceController, SocialForceRobotConfig
-from groupnav.core.motion import Command, RobotLimits
 
 
 class Controller(Protocol):
-    def command(self, t: float, pose: np.ndarray, odometry: tuple[float, float], goal: np.ndarray,
-                tracks: list[Track], scan: Scan) -> Command:
+    def command(
+        self,
+        t: float,
+        pose: np.ndarray,
+        odometry: tuple[float, float],
+        goal: np.ndarray,
+        tracks: list[Track],
+        scan: Scan,
+    ) -> Command:
         """The command for the next ``dt`` s; ``pose`` (x, y, yaw) and ``goal`` in the map frame."""
         ...
 
@@ -33,5 +41,12 @@ CONTROLLERS: dict[str, ControllerFactory] = {
     "orca": OrcaController,
 }
 
-__all__ = ["CONTROLLERS", "Controller", "ControllerFactory", "OrcaConfig", "OrcaController",
-           "SocialForceController", "SocialForceRobotConfig"]
+__all__ = [
+    "CONTROLLERS",
+    "Controller",
+    "ControllerFactory",
+    "OrcaConfig",
+    "OrcaController",
+    "SocialForceController",
+    "SocialForceRobotConfig",
+]

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groupnav.core.motion import Command, RobotLimits
 from groupnav.errors import check_ranges
 from groupnav.perception.detector import DetectorConfig, foreground_points
 from groupnav.perception.types import PriorMap, Scan, Track
-from groupnav.core.motion import Command, RobotLimits
 
 
 @dataclass(frozen=True)
@@ -31,8 +31,12 @@ class SceneConfig:
     scan_sectors: int = 16  # of the other returns, the nearest in each of this many equal bearing sectors
 
     def __post_init__(self) -> None:
-        check_ranges(self, "scene", positive=("range", "scan_sectors"),
-                     non_negative=("ped_radius", "map_tolerance", "track_clearance"))
+        check_ranges(
+            self,
+            "scene",
+            positive=("range", "scan_sectors"),
+            non_negative=("ped_radius", "map_tolerance", "track_clearance"),
+        )
 
 
 @dataclass(frozen=True)
@@ -45,8 +49,9 @@ class DriveConfig:
     goal_tolerance: float = 0.2  # m: stop within this (an episode counts 0.3 m as arrived)
 
     def __post_init__(self) -> None:
-        check_ranges(self, "drive", positive=("heading_gain",),
-                     non_negative=("turn_in_place_deg", "min_speed", "goal_tolerance"))
+        check_ranges(
+            self, "drive", positive=("heading_gain",), non_negative=("turn_in_place_deg", "min_speed", "goal_tolerance")
+        )
 
 
 @dataclass(frozen=True)
@@ -79,8 +84,7 @@ def nearest_per_sector(points: np.ndarray, origin: np.ndarray, sectors: int) -> 
     return points[order[first]]
 
 
-def perceive(position: np.ndarray, tracks: list[Track], scan: Scan, prior_map: PriorMap,
-             config: SceneConfig) -> Scene:
+def perceive(position: np.ndarray, tracks: list[Track], scan: Scan, prior_map: PriorMap, config: SceneConfig) -> Scene:
     """The people within range from the tracks, the walls from the prior map, and the returns
     that neither explains (someone not tracked yet, an object missing from the map)."""
     if tracks:
@@ -93,8 +97,9 @@ def perceive(position: np.ndarray, tracks: list[Track], scan: Scan, prior_map: P
     walls = closest_on_segments(position, prior_map.segments) if len(prior_map.segments) else np.zeros((0, 2))
     static = [walls[np.hypot(*(walls - position).T) < config.range]]
     if config.scan_points:
-        pts = foreground_points(scan, prior_map, DetectorConfig(map_tolerance=config.map_tolerance,
-                                                                max_range=config.range))
+        pts = foreground_points(
+            scan, prior_map, DetectorConfig(map_tolerance=config.map_tolerance, max_range=config.range)
+        )
         if len(ped_pos) and len(pts):
             gap = np.hypot(pts[:, None, 0] - ped_pos[None, :, 0], pts[:, None, 1] - ped_pos[None, :, 1])
             pts = pts[gap.min(axis=1) > config.track_clearance]

@@ -31,11 +31,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from groupnav.core.motion import Command, RobotLimits
 from groupnav.errors import GroupnavError, check_ranges
 from groupnav.perception.types import PriorMap, Scan, Track
-from groupnav.planning.classical.common import (DriveConfig, Scene, SceneConfig, goal_velocity, perceive,
-                                                unicycle_command)
-from groupnav.core.motion import Command, RobotLimits
+from groupnav.planning.classical.common import (
+    DriveConfig,
+    Scene,
+    SceneConfig,
+    goal_velocity,
+    perceive,
+    unicycle_command,
+)
 
 _EPS = 1e-9
 
@@ -52,14 +58,27 @@ class OrcaConfig:
     drive: DriveConfig = field(default_factory=DriveConfig)
 
     def __post_init__(self) -> None:
-        check_ranges(self, "orca", positive=("time_horizon", "time_horizon_static", "responsibility"),
-                     non_negative=("safety_margin",))
+        check_ranges(
+            self,
+            "orca",
+            positive=("time_horizon", "time_horizon_static", "responsibility"),
+            non_negative=("safety_margin",),
+        )
         if self.responsibility > 1:
-            raise GroupnavError(f"orca.responsibility is a share of the avoidance, at most 1, got {self.responsibility}")
+            raise GroupnavError(
+                f"orca.responsibility is a share of the avoidance, at most 1, got {self.responsibility}"
+            )
 
 
-def agent_halfplanes(rel_pos: np.ndarray, rel_vel: np.ndarray, radius: np.ndarray | float, time_horizon: float,
-                     dt: float, velocity: np.ndarray, responsibility: float) -> tuple[np.ndarray, np.ndarray]:
+def agent_halfplanes(
+    rel_pos: np.ndarray,
+    rel_vel: np.ndarray,
+    radius: np.ndarray | float,
+    time_horizon: float,
+    dt: float,
+    velocity: np.ndarray,
+    responsibility: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """ORCA half-planes ``(v − point)·normal ≥ 0`` for agents at ``rel_pos`` (theirs − ours, ``(N, 2)``)
     with relative velocities ``rel_vel`` (ours − theirs) and combined radii ``radius``; returns
     ``points`` and unit ``normals``, each ``(N, 2)``. Agents already in contact get the half-plane
@@ -82,8 +101,14 @@ def agent_halfplanes(rel_pos: np.ndarray, rel_vel: np.ndarray, radius: np.ndarra
     leg = np.sqrt(np.maximum(dist2 - r * r, 0.0))
     px, py = p[:, 0], p[:, 1]
     left = px * w[:, 1] - py * w[:, 0] > 0
-    d = np.where(left[:, None], np.stack([px * leg - py * r, px * r + py * leg], 1),
-                 -np.stack([px * leg + py * r, -px * r + py * leg], 1)) / np.maximum(dist2, _EPS)[:, None]
+    d = (
+        np.where(
+            left[:, None],
+            np.stack([px * leg - py * r, px * r + py * leg], 1),
+            -np.stack([px * leg + py * r, -px * r + py * leg], 1),
+        )
+        / np.maximum(dist2, _EPS)[:, None]
+    )
     u_leg = (v * d).sum(1)[:, None] * d - v
     normals = np.where(on_circle[:, None], unit_w, np.stack([-d[:, 1], d[:, 0]], 1))
     u = np.where(on_circle[:, None], u_circle, u_leg)
@@ -99,8 +124,9 @@ def static_halfplanes(rel_pos: np.ndarray, radius: float, time_horizon: float) -
     return n * ((d - radius) / time_horizon)[:, None], -n
 
 
-def _lp1(points: np.ndarray, normals: np.ndarray, i: int, max_speed: float, opt: np.ndarray,
-         directional: bool) -> np.ndarray | None:
+def _lp1(
+    points: np.ndarray, normals: np.ndarray, i: int, max_speed: float, opt: np.ndarray, directional: bool
+) -> np.ndarray | None:
     """The best point of line ``i`` within the speed disc and half-planes ``0 … i−1`` (None: none)."""
     p, n = points[i], normals[i]
     d = np.array([n[1], -n[0]])  # along the line; the permitted side is on its left
@@ -127,8 +153,9 @@ def _lp1(points: np.ndarray, normals: np.ndarray, i: int, max_speed: float, opt:
     return p + min(max(float((opt - p) @ d), lo), hi) * d
 
 
-def _lp2(points: np.ndarray, normals: np.ndarray, max_speed: float, opt: np.ndarray,
-         directional: bool) -> tuple[int, np.ndarray]:
+def _lp2(
+    points: np.ndarray, normals: np.ndarray, max_speed: float, opt: np.ndarray, directional: bool
+) -> tuple[int, np.ndarray]:
     """Incremental 2D LP: the velocity nearest ``opt`` (or farthest along it when ``directional``)
     in all half-planes; returns how many lines it satisfied and the result up to then."""
     speed = float(np.hypot(*opt))
@@ -142,8 +169,9 @@ def _lp2(points: np.ndarray, normals: np.ndarray, max_speed: float, opt: np.ndar
     return len(points), result
 
 
-def _lp3(points: np.ndarray, normals: np.ndarray, n_static: int, begin: int, max_speed: float,
-         result: np.ndarray) -> np.ndarray:
+def _lp3(
+    points: np.ndarray, normals: np.ndarray, n_static: int, begin: int, max_speed: float, result: np.ndarray
+) -> np.ndarray:
     """The velocity that minimises the largest violation of lines ``n_static …``, static lines hard."""
     worst = 0.0
     for i in range(begin, len(points)):
@@ -165,8 +193,9 @@ def _lp3(points: np.ndarray, normals: np.ndarray, n_static: int, begin: int, max
     return result
 
 
-def solve(points: np.ndarray, normals: np.ndarray, n_static: int, preferred: np.ndarray,
-          max_speed: float) -> np.ndarray:
+def solve(
+    points: np.ndarray, normals: np.ndarray, n_static: int, preferred: np.ndarray, max_speed: float
+) -> np.ndarray:
     """The ORCA velocity: nearest ``preferred`` within the half-planes (the first ``n_static`` of
     them static) and the speed disc, or the least violating one when they leave no room."""
     done, result = _lp2(points, normals, max_speed, np.asarray(preferred, float), False)
@@ -189,12 +218,26 @@ class OrcaController:
         cfg = self.config
         radius = self.limits.radius + cfg.safety_margin
         sp, sn = static_halfplanes(scene.static - position, radius, cfg.time_horizon_static)
-        ap, an = agent_halfplanes(scene.ped_pos - position, velocity - scene.ped_vel, radius + cfg.scene.ped_radius,
-                                  cfg.time_horizon, self.dt, velocity, cfg.responsibility)
+        ap, an = agent_halfplanes(
+            scene.ped_pos - position,
+            velocity - scene.ped_vel,
+            radius + cfg.scene.ped_radius,
+            cfg.time_horizon,
+            self.dt,
+            velocity,
+            cfg.responsibility,
+        )
         return solve(np.concatenate([sp, ap]), np.concatenate([sn, an]), len(sp), preferred, self.limits.max_speed)
 
-    def command(self, t: float, pose: np.ndarray, odometry: tuple[float, float], goal: np.ndarray,
-                tracks: list[Track], scan: Scan) -> Command:
+    def command(
+        self,
+        t: float,
+        pose: np.ndarray,
+        odometry: tuple[float, float],
+        goal: np.ndarray,
+        tracks: list[Track],
+        scan: Scan,
+    ) -> Command:
         cfg = self.config
         position = pose[:2]
         if np.hypot(*(np.asarray(goal) - position)) < cfg.drive.goal_tolerance:

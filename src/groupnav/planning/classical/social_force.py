@@ -30,11 +30,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from groupnav.core.motion import Command, RobotLimits
 from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan, Track
-from groupnav.planning.classical.common import (DriveConfig, Scene, SceneConfig, goal_velocity, perceive,
-                                                unicycle_command)
-from groupnav.core.motion import Command, RobotLimits
+from groupnav.planning.classical.common import (
+    DriveConfig,
+    Scene,
+    SceneConfig,
+    goal_velocity,
+    perceive,
+    unicycle_command,
+)
 
 
 @dataclass(frozen=True)
@@ -53,12 +59,17 @@ class SocialForceRobotConfig:
     drive: DriveConfig = field(default_factory=DriveConfig)
 
     def __post_init__(self) -> None:
-        check_ranges(self, "social_force", positive=("tau", "ped_range", "static_range"),
-                     non_negative=("ped_strength", "lookahead", "anisotropy", "sidestep", "static_strength"))
+        check_ranges(
+            self,
+            "social_force",
+            positive=("tau", "ped_range", "static_range"),
+            non_negative=("ped_strength", "lookahead", "anisotropy", "sidestep", "static_strength"),
+        )
 
 
-def pedestrian_forces(rel_pos: np.ndarray, ped_vel: np.ndarray, velocity: np.ndarray, radius: float,
-                      config: SocialForceRobotConfig) -> np.ndarray:
+def pedestrian_forces(
+    rel_pos: np.ndarray, ped_vel: np.ndarray, velocity: np.ndarray, radius: float, config: SocialForceRobotConfig
+) -> np.ndarray:
     """Repulsion ``(N, 2)`` on the robot from people at ``rel_pos`` (theirs − robot's) walking at
     ``ped_vel``, before the anisotropy."""
     d = -np.asarray(rel_pos, float).reshape(-1, 2)
@@ -94,8 +105,13 @@ def as_seen(forces: np.ndarray, rel_pos: np.ndarray, heading: np.ndarray, config
 class SocialForceController:
     """Integrates the robot's social force to a holonomic velocity and drives it as a unicycle."""
 
-    def __init__(self, prior_map: PriorMap, limits: RobotLimits, dt: float,
-                 config: SocialForceRobotConfig = SocialForceRobotConfig()) -> None:
+    def __init__(
+        self,
+        prior_map: PriorMap,
+        limits: RobotLimits,
+        dt: float,
+        config: SocialForceRobotConfig = SocialForceRobotConfig(),
+    ) -> None:
         self.prior_map = prior_map
         self.limits = limits
         self.dt = dt
@@ -110,14 +126,24 @@ class SocialForceController:
         heading = velocity / speed if speed > 1e-3 else toward / max(float(np.hypot(*toward)), 1e-9)
         acc = (toward - velocity) / cfg.tau
         people = scene.ped_pos - position
-        acc = acc + as_seen(pedestrian_forces(people, scene.ped_vel, velocity,
-                                              self.limits.radius + cfg.scene.ped_radius, cfg),
-                            people, heading, cfg).sum(0)
+        acc = acc + as_seen(
+            pedestrian_forces(people, scene.ped_vel, velocity, self.limits.radius + cfg.scene.ped_radius, cfg),
+            people,
+            heading,
+            cfg,
+        ).sum(0)
         static = scene.static - position
         return acc + as_seen(static_forces(static, self.limits.radius, cfg), static, heading, cfg).sum(0)
 
-    def command(self, t: float, pose: np.ndarray, odometry: tuple[float, float], goal: np.ndarray,
-                tracks: list[Track], scan: Scan) -> Command:
+    def command(
+        self,
+        t: float,
+        pose: np.ndarray,
+        odometry: tuple[float, float],
+        goal: np.ndarray,
+        tracks: list[Track],
+        scan: Scan,
+    ) -> Command:
         cfg = self.config
         position = pose[:2]
         if np.hypot(*(np.asarray(goal) - position)) < cfg.drive.goal_tolerance:

@@ -37,9 +37,20 @@ class LibraryConfig:
     arc_resolution: float = 0.05  # m, quantum of the stored first-contact arc length
 
     def __post_init__(self) -> None:
-        check_ranges(self, "library", positive=("segment_length", "offsets_per_segment", "spacing_decay",
-                                                "sample_spacing", "clearance", "grid_resolution", "arc_resolution"),
-                     non_negative=("first_spacing_deg",))
+        check_ranges(
+            self,
+            "library",
+            positive=(
+                "segment_length",
+                "offsets_per_segment",
+                "spacing_decay",
+                "sample_spacing",
+                "clearance",
+                "grid_resolution",
+                "arc_resolution",
+            ),
+            non_negative=("first_spacing_deg",),
+        )
 
     @property
     def path_length(self) -> float:
@@ -75,7 +86,12 @@ class PathLibrary:
     def cell_index(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Flat cell index of each point and whether it lies on the grid."""
         ij = np.floor((points - self.grid_origin) / self.config.grid_resolution).astype(np.int64)
-        inside = (ij[..., 0] >= 0) & (ij[..., 0] < self.grid_shape[0]) & (ij[..., 1] >= 0) & (ij[..., 1] < self.grid_shape[1])
+        inside = (
+            (ij[..., 0] >= 0)
+            & (ij[..., 0] < self.grid_shape[0])
+            & (ij[..., 1] >= 0)
+            & (ij[..., 1] < self.grid_shape[1])
+        )
         flat = np.where(inside, ij[..., 0] * self.grid_shape[1] + ij[..., 1], 0)
         return flat, inside
 
@@ -157,5 +173,6 @@ def build_library(config: LibraryConfig = LibraryConfig()) -> PathLibrary:
     cell_of, path_of = np.divmod(keys, len(paths))
     indptr = np.concatenate([[0], np.cumsum(np.bincount(cell_of, minlength=num_cells))])
     arc_of = np.minimum(arc_q[sample_in_path[first]], 254).astype(np.uint8)
-    return PathLibrary(config, paths, arc, group, straight_on, end_direction, lo, shape, indptr,
-                       path_of.astype(np.int16), arc_of)
+    return PathLibrary(
+        config, paths, arc, group, straight_on, end_direction, lo, shape, indptr, path_of.astype(np.int16), arc_of
+    )

@@ -20,12 +20,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from groupnav.core import jit
-from groupnav.planning import kernels
+from groupnav.core.motion import Command
 from groupnav.data.windows import ragged_arange
 from groupnav.errors import GroupnavError, check_ranges
+from groupnav.planning import kernels
 from groupnav.planning.geometry import points_along
 from groupnav.planning.local.library import LibraryConfig, PathLibrary, build_library
-from groupnav.core.motion import Command
 
 
 @dataclass(frozen=True)
@@ -82,15 +82,35 @@ class TimeAwareConfig:
     group_space_horizon: float = 4.0
 
     def __post_init__(self) -> None:
-        check_ranges(self, "timed", positive=("people_horizon", "people_step", "people_radius", "people_accel",
-                                              "group_space_spacing", "group_space_max_gap"),
-                     non_negative=("people_min_speed", "people_arc_before", "people_arc_after", "people_min_score",
-                                   "people_min_score_along_deg", "people_min_score_along_after", "people_slow_speed",
-                                   "people_fallback_speed", "group_space_horizon"))
+        check_ranges(
+            self,
+            "timed",
+            positive=(
+                "people_horizon",
+                "people_step",
+                "people_radius",
+                "people_accel",
+                "group_space_spacing",
+                "group_space_max_gap",
+            ),
+            non_negative=(
+                "people_min_speed",
+                "people_arc_before",
+                "people_arc_after",
+                "people_min_score",
+                "people_min_score_along_deg",
+                "people_min_score_along_after",
+                "people_slow_speed",
+                "people_fallback_speed",
+                "group_space_horizon",
+            ),
+        )
         speeds = np.asarray(self.people_speeds, float)
         if not len(speeds) or speeds.min() < 0 or (np.diff(speeds) >= 0).any():
-            raise GroupnavError(f"timed.people_speeds must be speeds (m/s) from fastest to slowest, each at least 0, "
-                                f"got {self.people_speeds}")
+            raise GroupnavError(
+                f"timed.people_speeds must be speeds (m/s) from fastest to slowest, each at least 0, "
+                f"got {self.people_speeds}"
+            )
 
 
 @dataclass(frozen=True)
@@ -114,20 +134,44 @@ class LocalPlannerConfig:
     max_speed: float = 1.0
     accel: float = 2.5  # m/s², speed ramp while the heading is right
     heading_tolerance: float = 0.1  # rad, speed ramps up only below this heading error
-    heading_slow_range: float = 0.0  # rad; beyond the tolerance the target speed falls to 0 over this (0: CMU's, brake at once)
+    heading_slow_range: float = (
+        0.0  # rad; beyond the tolerance the target speed falls to 0 over this (0: CMU's, brake at once)
+    )
     slow_down_distance: float = 0.85  # m, speed falls linearly within this distance of the goal
     goal_tolerance: float = 0.2  # m, stop here
     time_aware: TimeAwareConfig | None = None  # ours: where tracked people and groups walk (None: CMU's)
 
     def __post_init__(self) -> None:
-        check_ranges(self, "local", positive=("rotation_step_deg", "points_to_block", "range", "range_step", "min_range",
-                                              "voxel_size", "lookahead", "yaw_gain", "max_yaw_rate", "max_speed",
-                                              "accel"),
-                     non_negative=("max_rotation_from_goal_deg", "dir_weight", "heading_tolerance",
-                                   "heading_slow_range", "slow_down_distance", "goal_tolerance"))
+        check_ranges(
+            self,
+            "local",
+            positive=(
+                "rotation_step_deg",
+                "points_to_block",
+                "range",
+                "range_step",
+                "min_range",
+                "voxel_size",
+                "lookahead",
+                "yaw_gain",
+                "max_yaw_rate",
+                "max_speed",
+                "accel",
+            ),
+            non_negative=(
+                "max_rotation_from_goal_deg",
+                "dir_weight",
+                "heading_tolerance",
+                "heading_slow_range",
+                "slow_down_distance",
+                "goal_tolerance",
+            ),
+        )
         if not self.scales or min(self.scales) <= 0 or self.min_range > self.range:
-            raise GroupnavError(f"local: scales must be > 0 and min_range at most range, got scales {self.scales}, "
-                                f"min_range {self.min_range} and range {self.range}")
+            raise GroupnavError(
+                f"local: scales must be > 0 and min_range at most range, got scales {self.scales}, "
+                f"min_range {self.min_range} and range {self.range}"
+            )
 
 
 # The local planner of our planners (group-navigan and its ablations, direct-timed,
@@ -172,8 +216,13 @@ class LocalPlanner:
         self.speed = 0.0
         self.slow_time = 0.0  # s the robot has been slower than people_slow_speed (follow() counts it)
 
-    def plan(self, obstacles: np.ndarray, goal: np.ndarray, people: tuple[np.ndarray, np.ndarray] | None = None,
-             groups: np.ndarray | None = None) -> LocalPlan:
+    def plan(
+        self,
+        obstacles: np.ndarray,
+        goal: np.ndarray,
+        people: tuple[np.ndarray, np.ndarray] | None = None,
+        groups: np.ndarray | None = None,
+    ) -> LocalPlan:
         """``obstacles`` (M, 2) and ``goal`` (2,) in the robot frame (x forward); ``people``
         (positions (K, 2), velocities (K, 2)), robot frame, and ``groups`` (P, 2) rows of
         ``people`` two by two in one group, for time-aware blocking (``time_aware``)."""
@@ -193,8 +242,11 @@ class LocalPlanner:
             pairs = pairs[np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T) <= t.group_space_max_gap]
             moving = walking[pairs].any(axis=1)
             standing = pairs[~moving]
-            obstacles = self._near(np.concatenate([
-                obstacles, points_along(pos[standing[:, 0]], pos[standing[:, 1]], t.group_space_spacing)[0]]))
+            obstacles = self._near(
+                np.concatenate(
+                    [obstacles, points_along(pos[standing[:, 0]], pos[standing[:, 1]], t.group_space_spacing)[0]]
+                )
+            )
             if walking.any():
                 gap = np.hypot(*(obstacles[:, None] - pos[walking][None]).transpose(2, 0, 1)).min(axis=1)
                 still = obstacles[gap > t.people_radius + c.voxel_size]  # the scan without the walkers
@@ -202,8 +254,9 @@ class LocalPlanner:
                 plan = self._plan_timed(scene) or self._clearest(scene)
                 if plan is not None:
                     return plan
-                return replace(self._plan_static(obstacles, score, goal_dist, candidates),
-                               speed_cap=t.people_fallback_speed)
+                return replace(
+                    self._plan_static(obstacles, score, goal_dist, candidates), speed_cap=t.people_fallback_speed
+                )
             return self._plan_static(obstacles, score, goal_dist, candidates)
         return self._plan_static(self._near(obstacles), score, goal_dist, candidates)
 
@@ -228,24 +281,32 @@ class LocalPlanner:
             raise GroupnavError(f"groups: pairs of rows of the {count} people expected, got {pairs.tolist()}")
         return pairs.astype(int)
 
-    def _plan_timed(self, scene: "_TimedScene") -> LocalPlan | None:
+    def _plan_timed(self, scene: _TimedScene) -> LocalPlan | None:
         """The first free path over the speed caps and scales, in that order of loops; the
         grid lookups of one scale serve every cap. With group space and no path clear of it,
         the same again clear of the people only: passing between members of a group is
         better than coming near anyone."""
         c, t = self.config, self._timed
         first = None
-        for upto in ((scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,)):
+        for upto in (scene.timed, scene.discs) if scene.discs < scene.timed else (scene.timed,):
             include = np.arange(scene.timed) < upto
             # stopping only where people_speeds lists 0
-            for cap_index, cap in enumerate(scene.caps[:len(t.people_speeds)]):
+            for cap_index, cap in enumerate(scene.caps[: len(t.people_speeds)]):
                 for scale in c.scales:
-                    plan = self._choose(scene.contacts(scale), scene.blocked(cap_index, scale, include), scene.score,
-                                        scene.crop, scale, scene.candidates)
+                    plan = self._choose(
+                        scene.contacts(scale),
+                        scene.blocked(cap_index, scale, include),
+                        scene.score,
+                        scene.crop,
+                        scale,
+                        scene.candidates,
+                    )
                     if plan is None:
                         continue
                     plan = replace(plan, speed_cap=cap)
-                    if t.people_min_score <= 0 or plan.score >= t.people_min_score * scene.unhindered_score(cap_index, scale):
+                    if t.people_min_score <= 0 or plan.score >= t.people_min_score * scene.unhindered_score(
+                        cap_index, scale
+                    ):
                         return plan
                     if first is None:
                         first = plan
@@ -253,7 +314,7 @@ class LocalPlanner:
                 return first
         return None
 
-    def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates, score, goal_dir) -> "_TimedScene":
+    def _timed_scene(self, still, pos, vel, walking, pairs, crop, candidates, score, goal_dir) -> _TimedScene:
         """The scan without walkers, the walkers' predicted discs and the predicted group space
         between ``pairs`` (rows of ``pos``), with the arc the robot covers by each point's time
         at each of people_speeds and 0 (stopping)."""
@@ -281,11 +342,23 @@ class LocalPlanner:
         useful = latest >= dist - c.library.clearance * max(c.scales) - 0.25
         points = points[useful]
         furthest = float(latest[useful].max(initial=0.0))  # no window reaches a contact further along
-        return _TimedScene(self, np.concatenate([still, points]), len(points), int(useful[:discs].sum()), crop,
-                           candidates, score, furthest, caps, covered[:, useful], steps[useful], walkers,
-                           along[useful])
+        return _TimedScene(
+            self,
+            np.concatenate([still, points]),
+            len(points),
+            int(useful[:discs].sum()),
+            crop,
+            candidates,
+            score,
+            furthest,
+            caps,
+            covered[:, useful],
+            steps[useful],
+            walkers,
+            along[useful],
+        )
 
-    def _clearest(self, scene: "_TimedScene") -> LocalPlan | None:
+    def _clearest(self, scene: _TimedScene) -> LocalPlan | None:
         """When every path at every cap crosses someone's predicted way: the cap (stopping
         included), scale and first segment free of the scan
         (some path of its group is) that keeps the robot furthest from every walker's predicted
@@ -309,11 +382,14 @@ class LocalPlanner:
                     continue
                 group_score = (scene.score * free) @ self.group_onehot
                 at = np.minimum(np.round(arc / (scale * lib.config.sample_spacing)).astype(int), len(lib.arc) - 1)
-                local = lib.paths[lib.straight_on[:, None], at] * scale  # (7, S, 2), library frame, on straight past the segment
+                local = (
+                    lib.paths[lib.straight_on[:, None], at] * scale
+                )  # (7, S, 2), library frame, on straight past the segment
                 x = cos * local[None, ..., 0] - sin * local[None, ..., 1]  # (R, 7, S), robot frame
                 y = sin * local[None, ..., 0] + cos * local[None, ..., 1]
-                dist = np.hypot(x[:, :, None] - walkers[None, None, ..., 0],
-                                y[:, :, None] - walkers[None, None, ..., 1]).min(axis=(2, 3))  # (R, 7)
+                dist = np.hypot(
+                    x[:, :, None] - walkers[None, None, ..., 0], y[:, :, None] - walkers[None, None, ..., 1]
+                ).min(axis=(2, 3))  # (R, 7)
                 clear = np.where(open_groups, np.minimum(dist, enough), -1.0)
                 tied = np.where(clear == clear.max(), group_score, -np.inf)
                 rot_index, group = np.unravel_index(np.argmax(tied), tied.shape)
@@ -323,7 +399,9 @@ class LocalPlanner:
         if best is None:
             return None
         cap, scale, best_rot, best_group = best
-        return replace(self._segment(best_rot, best_group, scene.crop, scale, scene.candidates, 0), speed_cap=float(cap))
+        return replace(
+            self._segment(best_rot, best_group, scene.crop, scale, scene.candidates, 0), speed_cap=float(cap)
+        )
 
     def _plan_static(self, obstacles, score, goal_dist, candidates) -> LocalPlan:
         c = self.config
@@ -353,14 +431,16 @@ class LocalPlanner:
         steps = np.arange(int(horizon / step + 1e-9) + 1)
         return steps, pos[:, None] + vel[:, None] * (steps * step)[None, :, None]
 
-    def _predicted_group_space(self, pos: np.ndarray, vel: np.ndarray, pairs: np.ndarray
-                               ) -> tuple[np.ndarray, np.ndarray]:
+    def _predicted_group_space(
+        self, pos: np.ndarray, vel: np.ndarray, pairs: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Points along the segment between the two of each pair every people_step up to
         group_space_horizon, both predicted at constant velocity, and the time step of each."""
         t = self._timed
         steps, at = self._constant_velocity(pos, vel, t.group_space_horizon)
-        points, seg, _ = points_along(at[pairs[:, 0]].reshape(-1, 2), at[pairs[:, 1]].reshape(-1, 2),
-                                      t.group_space_spacing)
+        points, seg, _ = points_along(
+            at[pairs[:, 0]].reshape(-1, 2), at[pairs[:, 1]].reshape(-1, 2), t.group_space_spacing
+        )
         return points, np.tile(steps, len(pairs))[seg]
 
     def _covered(self, times: np.ndarray, cap: float) -> np.ndarray:
@@ -369,13 +449,13 @@ class LocalPlanner:
         accel = self._timed.people_accel
         ramp = min(abs(cap - self.speed) / accel, float(times.max(initial=0.0)))  # s until at cap
         speed_then = self.speed + np.sign(cap - self.speed) * accel * np.minimum(times, ramp)
-        return np.where(times <= ramp, (self.speed + speed_then) / 2 * times,
-                        (self.speed + cap) / 2 * ramp + cap * (times - ramp))
+        return np.where(
+            times <= ramp, (self.speed + speed_then) / 2 * times, (self.speed + cap) / 2 * ramp + cap * (times - ramp)
+        )
 
     def _evaluate(self, obstacles, score, crop, scale, candidates) -> LocalPlan | None:
         """The best path free of ``obstacles`` up to ``crop`` (None: none scores)."""
-        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), None, score, crop,
-                            scale, candidates)
+        return self._choose(self._contacts(obstacles, 0, crop, scale, candidates), None, score, crop, scale, candidates)
 
     def _contacts(self, obstacles, timed, crop, scale, candidates, furthest=0.0) -> tuple[np.ndarray, tuple]:
         """Blocking counts (R, 343) of the plain points (all but the last ``timed``) up to
@@ -394,14 +474,22 @@ class LocalPlanner:
         cell = cells[rows, cols]
         start, n = lib.indptr[cell], lib.indptr[cell + 1] - lib.indptr[cell]
         entry = np.repeat(start, n) + ragged_arange(n)  # every (point, touching path) entry
-        rows, point, path, arc = np.repeat(rows, n), index[np.repeat(cols, n)], lib.contact_path[entry], lib.contact_arc[entry]
+        rows, point, path, arc = (
+            np.repeat(rows, n),
+            index[np.repeat(cols, n)],
+            lib.contact_path[entry],
+            lib.contact_arc[entry],
+        )
         plain = point < len(obstacles) - timed
         crop_q = int(crop / scale / c.library.arc_resolution)
         keep = plain & (arc <= crop_q)
         counts = np.bincount(rows[keep] * lib.num_paths + path[keep], minlength=len(rot) * lib.num_paths)
         rest = ~plain & (arc <= np.ceil(furthest / (scale * c.library.arc_resolution)))
-        return counts.reshape(len(rot), lib.num_paths), (rows[rest] * lib.num_paths + path[rest], arc[rest],
-                                                         point[rest] - (len(obstacles) - timed))
+        return counts.reshape(len(rot), lib.num_paths), (
+            rows[rest] * lib.num_paths + path[rest],
+            arc[rest],
+            point[rest] - (len(obstacles) - timed),
+        )
 
     def _choose(self, contacts, blocked, score, crop, scale, candidates) -> LocalPlan | None:
         """The best path given the ``contacts`` of plain points, the paths that timed points
@@ -418,8 +506,10 @@ class LocalPlanner:
         best_rot, best_group = np.unravel_index(np.argmax(group_score), group_score.shape)
         if group_score[best_rot, best_group] <= 0:
             return None  # free paths, but none ends within 50° of the goal direction
-        return replace(self._segment(int(best_rot), int(best_group), crop, scale, candidates, int(free.sum())),
-                       score=float(group_score[best_rot, best_group]))
+        return replace(
+            self._segment(int(best_rot), int(best_group), crop, scale, candidates, int(free.sum())),
+            score=float(group_score[best_rot, best_group]),
+        )
 
     def _timed_window(self, covered, crop, scale) -> tuple[np.ndarray, np.ndarray]:
         """Per timed point, the window of first-contact arcs (arc_resolution units, inclusive)
@@ -514,8 +604,9 @@ class _TimedScene:
 
     def contacts(self, scale: float) -> tuple:
         if scale not in self._by_scale:
-            self._by_scale[scale] = self.planner._contacts(self.obstacles, self.timed, self.crop, scale,
-                                                           self.candidates, self.furthest)
+            self._by_scale[scale] = self.planner._contacts(
+                self.obstacles, self.timed, self.crop, scale, self.candidates, self.furthest
+            )
         return self._by_scale[scale]
 
     def unhindered_score(self, cap_index: int, scale: float) -> float:
