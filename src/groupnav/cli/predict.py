@@ -208,22 +208,35 @@ def _cmd_groups_ablation(args: argparse.Namespace) -> int:
 
     if args.samples < 1:
         raise GroupnavError(f"--samples must be >= 1, got {args.samples}")
-    goal = _goal_mode("group-navigan", args.goal)
+    goal = _goal_mode(args.model, args.goal)
     result = groups_ablation(
-        check_split(args.split), args.samples, args.seed, goal, args.reduction, args.data_dir, _window_config(args)
+        check_split(args.split),
+        args.samples,
+        args.seed,
+        goal,
+        args.reduction,
+        args.data_dir,
+        _window_config(args),
+        args.model,
+        args.checkpoint,
+        args.reference,
     )
     if args.json:
         print_json(result)
         return 0
     reduction = "K=1" if args.reduction == "k1" else f"best of {args.samples}, per-ped min"
     print(
-        f"group-navigan on {args.split}, goal {goal}{' (' + FUTURE_GOALS[goal] + ')' if goal in FUTURE_GOALS else ''}, "
+        f"{args.model} on {args.split}, goal {goal}{' (' + FUTURE_GOALS[goal] + ')' if goal in FUTURE_GOALS else ''}, "
         f"ADE {reduction} (m); classifier = {result['classifier']}; pedestrians: "
         f"{result['pedestrians']['members']} labelled group members, {result['pedestrians']['all']} in all"
     )
     print(
         markdown_table(
-            ["pedestrians", *(f"mask {m}" for m in MASKS), "navigan"],
+            [
+                "pedestrians",
+                *(f"mask {m}" for m in MASKS),
+                *([result["without_groups"]] if result["without_groups"] else []),
+            ],
             [[subset, *(f"{v:.4f}" for v in row.values())] for subset, row in result["ade"].items()],
         )
     )
@@ -310,7 +323,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tr.set_defaults(func=_cmd_train)
 
     ga = sub.add_parser(
-        "groups-ablation", help="does group pooling matter? Group-Navi GAN with four I_ij masks and Navi-GAN"
+        "groups-ablation", help="do groups matter? a group-aware model with four I_ij masks, and without groups"
+    )
+    ga.add_argument(
+        "--model",
+        choices=("group-navigan", "group-intent"),
+        default="group-navigan",
+        help="the group-aware model (default group-navigan, held against navigan)",
+    )
+    ga.add_argument("--checkpoint", help="the model's checkpoint instead of its shipped weights")
+    ga.add_argument(
+        "--reference",
+        metavar="CHECKPOINT",
+        help="the same model trained without groups, to hold it against (group-intent: model.groups=false)",
     )
     ga.add_argument("--split", required=True, help=f"leave-one-out split: {', '.join(SPLITS)}")
     ga.add_argument(

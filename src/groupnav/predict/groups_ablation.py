@@ -1,4 +1,8 @@
-"""Does group pooling matter? Group-Navi GAN with four I_ij masks, and Navi-GAN, on the same pedestrians.
+"""Do groups matter? A group-aware model with four I_ij masks, and its model without groups, on the same pedestrians.
+
+The models: Group-Navi GAN against Navi-GAN (pooling over everyone), or group-intent
+against group-intent trained without its group branch (``--reference CHECKPOINT``; none
+by default, then only the masks are compared).
 
 Masks: ``classifier`` (the split's group classifier, which never saw the test scene),
 ``labels`` (the labelled groups of ``groups/``), ``zeros`` (nobody in a group) and
@@ -23,7 +27,9 @@ from groupnav.eval.prediction import displacement_errors
 from groupnav.predict.evaluate import predicted_chunks
 
 MASKS = ("classifier", "labels", "zeros", "ones")
-REFERENCES = ("zeros", "labels", "ones", "navigan")
+MASK_REFERENCES = ("zeros", "labels", "ones")
+# the model without groups each group-aware model is held against (None: a checkpoint must be given)
+NO_GROUPS = {"group-navigan": "navigan", "group-intent": None}
 REDUCTIONS = ("k1", "per_ped")
 
 
@@ -84,8 +90,13 @@ def groups_ablation(
     reduction: str = "k1",
     data_dir: str | os.PathLike | None = None,
     config: WindowConfig = WindowConfig(),
+    model: str = "group-navigan",
+    checkpoint: str | None = None,
+    reference: str | None = None,
 ) -> dict:
-    """The ``predict groups-ablation`` JSON of one split, with the shipped weights of ``config``'s protocol."""
+    """The ``predict groups-ablation`` JSON of one split: ``model`` (its shipped weights of
+    ``config``'s protocol unless ``checkpoint``) under each mask, and its model without groups
+    (``NO_GROUPS[model]``'s shipped weights, or the same model's ``reference`` checkpoint)."""
     from groupnav.data.paths import data_subdir
     from groupnav.groups.data import SPLIT_SEQUENCE, load_sequences
     from groupnav.groups.labels import window_group_ids
@@ -95,23 +106,35 @@ def groups_ablation(
 
     if reduction not in REDUCTIONS:
         raise GroupnavError(f"unknown reduction {reduction!r}; valid: {', '.join(REDUCTIONS)}")
-    group_navigan, navigan = (
-        build_predictor(m, split, protocol_checkpoint(m, split, config, None)) for m in ("group-navigan", "navigan")
-    )
+    if model not in NO_GROUPS:
+        raise GroupnavError(f"groups-ablation compares group-aware models: {', '.join(NO_GROUPS)}, not {model!r}")
+    grouped = build_predictor(model, split, protocol_checkpoint(model, split, config, checkpoint))
+    ungrouped = None
+    if reference is not None:
+        ungrouped = build_predictor(model, split, protocol_checkpoint(model, split, config, reference))
+    elif NO_GROUPS[model] is not None:
+        ungrouped = build_predictor(NO_GROUPS[model], split, protocol_checkpoint(NO_GROUPS[model], split, config, None))
     windows = load_split(split, "test", config, data_dir)
     group, labelled = window_group_ids(windows, load_sequences(data_subdir("groups", data_dir)))
     ade = {
         m: per_window_ade(
-            group_navigan, windows, num_samples, goal_mode, seed, reduction, mask_flags(m, windows, split, group)
+            grouped, windows, num_samples, goal_mode, seed, reduction, mask_flags(m, windows, split, group)
         )
         for m in MASKS
     }
-    ade["navigan"] = per_window_ade(navigan, windows, num_samples, goal_mode, seed, reduction)
+    references = list(MASK_REFERENCES)
+    if ungrouped is not None:  # the model without groups gets the zero mask where it reads one
+        name = "no_groups" if reference is not None else str(NO_GROUPS[model])
+        flags = mask_flags("zeros", windows, split, group) if ungrouped.uses_groups else None
+        ade[name] = per_window_ade(ungrouped, windows, num_samples, goal_mode, seed, reduction, flags)
+        references.append(name)
 
     # one unit per pedestrian track: (file, id)
     track = windows.file_index[:, None] * (np.nanmax(windows.ped_ids) + 1) + np.nan_to_num(windows.ped_ids)
     subsets = {"members": windows.mask & (group >= 0), "all": windows.mask}
     out: dict = {
+        "model": model,
+        "without_groups": reference or NO_GROUPS[model],
         "split": split,
         "sequence": SPLIT_SEQUENCE[split],
         "obs_len": config.obs_len,
@@ -133,6 +156,6 @@ def groups_ablation(
         out["windows_peds"][subset] = int(slots.sum())
         out["ade"][subset] = {m: float(a[slots].mean()) for m, a in ade.items()}
         key = "paired" if subset == "members" else "paired_all"
-        out[key] = {f"classifier_vs_{r}": paired(per_ped["classifier"] - per_ped[r], per_ped[r]) for r in REFERENCES}
+        out[key] = {f"classifier_vs_{r}": paired(per_ped["classifier"] - per_ped[r], per_ped[r]) for r in references}
     out["labelled_windows_peds"] = int(labelled[windows.mask].sum())
     return out

@@ -38,7 +38,7 @@ class IntentConfig:
     pred_len: int = 8
     modes: int = 6
     hidden: int = 64
-    groups: bool = True  # the group attention branch (False: the social one alone)
+    groups: bool = True  # False: the model hears no groups (no group branch, I_ij read as all zeros)
     min_sigma: float = 0.03  # m, floor of every step's spread in the likelihood
     residual_scale: float = 0.1  # m per step of one unit of the head's residual output
 
@@ -101,6 +101,8 @@ class IntentNet(nn.Module):
         mode logits (B, N, M); the frames' origins and headings (B, N, 2)."""
         c = self.config
         b, n = mask.shape
+        if not c.groups:
+            same_group = torch.zeros_like(same_group)
         last, u, step = agent_frames(obs)
         own = self.own(_rotate(obs[..., 1:, :] - obs[..., :-1, :], u[..., None, :]).reshape(b, n, -1))
         ui = u[:, :, None].expand(b, n, n, 2)
