@@ -112,8 +112,8 @@ def groups_ablation(
     ungrouped = None
     if reference is not None:
         ungrouped = build_predictor(model, split, protocol_checkpoint(model, split, config, reference))
-    elif NO_GROUPS[model] is not None:
-        ungrouped = build_predictor(NO_GROUPS[model], split, protocol_checkpoint(NO_GROUPS[model], split, config, None))
+    elif (plain := NO_GROUPS[model]) is not None:
+        ungrouped = build_predictor(plain, split, protocol_checkpoint(plain, split, config, None))
     windows = load_split(split, "test", config, data_dir)
     group, labelled = window_group_ids(windows, load_sequences(data_subdir("groups", data_dir)))
     ade = {
