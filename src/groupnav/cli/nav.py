@@ -20,6 +20,7 @@ from groupnav.planning.local import LocalPlannerConfig, TimeAwareConfig
 from groupnav.planning.social import SocialPlannerConfig
 from groupnav.planning.spacetime import SpaceTimeConfig
 from groupnav.report import markdown_table, print_json
+from groupnav.sim.faults import FAULT_KINDS, SensorFault
 from groupnav.sim.scenario import load_scenario
 
 
@@ -71,7 +72,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     parse_planners(args.planner)
     _check_counts(args)
     scenario = load_scenario(args.scenario)
-    config = replace(_nav_config(args), disturbance_window=args.disturbance_window)
+    config = replace(
+        _nav_config(args),
+        disturbance_window=args.disturbance_window,
+        faults=tuple(SensorFault.parse(f) for f in args.fault),
+    )
     if args.mcap:  # the first seed's episode again (seeded episodes repeat exactly), recorded
         with McapRecorder(args.mcap, scenario.segments()) as recorder:
             run_episode(scenario, args.seed, replace(config, counterfactual=False), on_step=recorder)
@@ -194,6 +199,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="override a social planner (SocialPlannerConfig), least-force planner (SpaceTimeConfig), "
         "local planner (LocalPlannerConfig), its time-aware part (TimeAwareConfig) or person detector "
         "(DetectorConfig) setting, repeatable",
+    )
+    run.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND:START:END",
+        help=f"inject a sensor fault over [START, END) s of each episode ({', '.join(FAULT_KINDS)}); repeatable",
     )
     run.add_argument(
         "--disturbance-window",

@@ -123,12 +123,19 @@ def _scans(reader, conns: list, odom: np.ndarray, stats: BagStats) -> Iterator[S
             stats.scans_without_pose += 1
             continue
         ranges = np.asarray(msg.ranges, float)
-        if len(angles) != len(ranges) or angles[0] != msg.angle_min or angles[1] - angles[0] != msg.angle_increment:
+        if (
+            len(angles) != len(ranges)
+            or len(angles) < 2
+            or angles[0] != msg.angle_min
+            or angles[1] - angles[0] != msg.angle_increment
+        ):
             angles = msg.angle_min + msg.angle_increment * np.arange(len(ranges))  # shared while unchanged
-        bad = ~np.isfinite(ranges) | (ranges < msg.range_min) | (ranges > msg.range_max)
+        # a failed beam (NaN, below range_min) is no reading; beyond range_max, nothing there
+        ranges = np.where(np.isnan(ranges) | (ranges < msg.range_min), np.nan, ranges)
+        far = ranges > msg.range_max
         pose = np.array([np.interp(stamp, odom[:, 0], odom[:, k]) for k in (1, 2, 3)])
         pose[2] = math.atan2(math.sin(pose[2]), math.cos(pose[2]))
-        yield Scan(stamp, angles, np.where(bad, np.inf, ranges), pose, float(msg.range_max))
+        yield Scan(stamp, angles, np.where(far, np.inf, ranges), pose, float(msg.range_max))
 
 
 # ------------------------------------------------------------------ replay
@@ -177,7 +184,7 @@ def _replay(scans: Iterable[Scan], stack: NavigationStack, goal: np.ndarray) -> 
     groups: dict[int, int] = {}
     last_plan = None
     cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
-    n_scans, stamps, ids, counts = 0, [], set[int](), []
+    n_scans, faults, stamps, ids, counts = 0, 0, [], set[int](), []
     for scan in scans:
         out = stack.step(scan, (0.0, 0.0), goal)  # odometry: only the classical robots read it
         plan = out.plan
@@ -197,6 +204,7 @@ def _replay(scans: Iterable[Scan], stack: NavigationStack, goal: np.ndarray) -> 
                     "command": {"v": out.command.v, "omega": out.command.omega},
                 }
             )
+        faults += bool(out.fault)
         for k, v in out.timings.items():
             cost[k] += v
         result.tracks += [
@@ -211,6 +219,7 @@ def _replay(scans: Iterable[Scan], stack: NavigationStack, goal: np.ndarray) -> 
         raise GroupnavError("no scan could be replayed (none had a pose: check the odometry topic and its stamps)")
     result.summary = {
         "scans_replayed": n_scans,
+        "fault_scans": faults,  # unusable scans, on which the stack braked
         "duration_s": stamps[-1] - stamps[0],
         "tracks": len(ids),
         "mean_tracks_per_scan": float(np.mean(counts)),

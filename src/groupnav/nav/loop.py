@@ -22,6 +22,7 @@ from groupnav.nav.planners import StackConfig
 from groupnav.nav.stack import NavigationStack, StepOutput, Truth
 from groupnav.perception.types import Scan, Track
 from groupnav.planning.social import HISTORY, STEP, Waypoint
+from groupnav.sim.faults import SensorFault
 from groupnav.sim.scenario import Scenario
 from groupnav.sim.world import GroundTruth, World
 
@@ -34,6 +35,7 @@ class NavConfig(StackConfig):
     # s between the robot-free branches of disturbance_window (0: none; needs counterfactual)
     disturbance_window: float = 2.0
     stop_at_goal: bool = True
+    faults: tuple[SensorFault, ...] = ()  # sensor faults injected into the robot's scans
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -231,7 +233,7 @@ def run_episode(
 
 
 def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step, predictor) -> EpisodeResult:
-    world = World(scenario, seed=seed)
+    world = World(scenario, seed=seed, faults=config.faults)
     goal = world.robot_goal.copy()
     stack = NavigationStack(world.prior_map(), world.robot.limits, world.dt, config, seed, predictor)
     records, waypoints, followed = [], [], []
@@ -239,7 +241,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step, pred
     branches = []  # (step, a copy of the world then): the windowed disturbance's robot-free branches
     cost = {"perception": 0.0, "social": 0.0, "local": 0.0}
     per_step = []  # the whole stack's time per step, for medians
-    steps = 0
+    steps = faulty = 0
     while not world.done:
         records.append(world.ground_truth())
         if window and steps % window == 0:
@@ -249,6 +251,7 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step, pred
         if stack.oracle:
             truth = Truth(oracle_tracks(records, world.dt), records[-1].group)
         out = stack.step(scan, (world.robot.v, world.robot.omega), goal, truth)
+        faulty += bool(out.fault)
         for k, v in out.timings.items():
             cost[k] += v
         per_step.append(sum(out.timings.values()))
@@ -266,6 +269,8 @@ def _run_episode(scenario: Scenario, seed: int, config: NavConfig, on_step, pred
     trace, metrics = score_records(
         scenario, seed, records, world.robot.limits.radius, goal, config.counterfactual, branches, window
     )
+    if config.faults:
+        metrics["fault_time"] = faulty * world.dt  # s the stack braked on unusable scans
     timing = {k: 1e3 * v / max(steps, 1) for k, v in cost.items()}
     timing["stack_ms_per_step"] = sum(timing.values())
     timing["stack_ms_median"] = 1e3 * float(np.median(per_step)) if per_step else 0.0

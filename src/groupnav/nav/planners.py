@@ -67,6 +67,9 @@ class Decision:
 class Controller(Protocol):
     def step(self, view: View) -> Decision: ...
 
+    def hold(self, speed: float) -> None:
+        """The stack drives the robot itself for a step (a sensor fault), at ``speed``."""
+
 
 class WaypointSource(Protocol):
     period: float  # s between plans
@@ -141,6 +144,9 @@ class WaypointController:
         local_path = None if path.path is None else pose.to_map(path.path)
         return Decision(command, np.asarray(waypoint, float), plan, local_path, t1 - t0)
 
+    def hold(self, speed: float) -> None:
+        self.local.speed = speed  # the follower ramps on from where the braking left the robot
+
 
 class ClassicalController:
     """A classical robot (social force, ORCA) commanding velocities itself, toward the goal."""
@@ -152,6 +158,9 @@ class ClassicalController:
         pose = np.array([view.pose.x, view.pose.y, view.pose.yaw])
         command = self.robot.command(view.t, pose, view.odometry, view.goal, view.tracks, view.scan)
         return Decision(command, np.asarray(view.goal, float), None, None)
+
+    def hold(self, speed: float) -> None:
+        pass  # it commands from the odometry every step
 
 
 def people_in_robot_frame(tracks: list[Track], pose: Pose2D) -> tuple[np.ndarray, np.ndarray]:

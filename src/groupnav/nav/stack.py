@@ -1,6 +1,10 @@
 """The robot's navigation stack: a scan (stamped with the pose estimate) and the odometry in,
 a velocity command out. This is where the command comes from.
 
+A scan the robot cannot trust (too few beams, bad beam angles, no valid return, a pose
+that is not finite) is a fault: the command then brakes at the robot's acceleration
+limit, perception and planning wait, and both go on with the next valid scan.
+
 Every scan (10 Hz on the paper's robot) goes through perception (prior-map subtraction,
 clustering, tracking); the tracks go to the planner, which owns its own cadence. A
 planner is one :class:`Controller`, built by name from :data:`groupnav.nav.planners.PLANNERS`:
@@ -24,6 +28,7 @@ import numpy as np
 from groupnav.core.motion import Command, RobotLimits
 from groupnav.core.pose import Pose2D
 from groupnav.nav.planners import PLANNERS, Controller, Decision, StackConfig, View
+from groupnav.perception.detector import scan_fault
 from groupnav.perception.pipeline import Perception
 from groupnav.perception.types import PriorMap, Scan, Track
 from groupnav.planning.social import Waypoint
@@ -48,6 +53,7 @@ class StepOutput:
     plan: Waypoint | None  # the waypoint planner's latest plan (None: it has none yet, or none at all)
     local_path: np.ndarray | None  # (P, 2) the local planner's chosen path, map frame (None: none)
     timings: dict[str, float] = field(default_factory=dict)  # s this step in perception, social, local
+    fault: str = ""  # what made the scan unusable ('' when it was not): the command then brakes
 
     @property
     def groups(self) -> dict[int, int]:
@@ -74,6 +80,8 @@ class NavigationStack:
         self.perception = Perception(prior_map, config.detector)
         self.controller: Controller = PLANNERS[config.planner].build(config, prior_map, limits, dt, seed, predictor)
         self.oracle = PLANNERS[config.planner].oracle
+        self.limits, self.dt = limits, dt
+        self.last: StepOutput | None = None
 
     def perceive(self, scan: Scan) -> list[Track]:
         """The confirmed tracks after ``scan`` (what :meth:`step` plans with, for callers that
@@ -86,6 +94,9 @@ class NavigationStack:
         """The command for the next ``dt`` s. ``odometry`` is the measured (v, ω); ``goal`` the
         navigation goal, map frame; ``truth`` replaces the tracks and groups in the oracle
         ablations (it is ignored by the other planners)."""
+        fault = scan_problem(scan)
+        if fault:
+            return self._brake(scan, odometry, np.asarray(goal, float), fault)
         t0 = time.perf_counter()
         tracks = self.perceive(scan)
         groups = None
@@ -98,4 +109,34 @@ class NavigationStack:
         )
         t2 = time.perf_counter()
         timings = {"perception": t1 - t0, "social": decision.planning_s, "local": t2 - t1 - decision.planning_s}
-        return StepOutput(decision.command, decision.waypoint, tracks, decision.plan, decision.local_path, timings)
+        self.last = StepOutput(decision.command, decision.waypoint, tracks, decision.plan, decision.local_path, timings)
+        return self.last
+
+    def _brake(self, scan: Scan, odometry: tuple[float, float], goal: np.ndarray, fault: str) -> StepOutput:
+        """Slow down at the acceleration limit, straight on: blind, the robot keeps what it had
+        decided last only to show it."""
+        speed = max(0.0, float(odometry[0]) - self.limits.max_accel * self.dt) if np.isfinite(odometry[0]) else 0.0
+        self.controller.hold(speed)
+        last = self.last
+        return StepOutput(
+            Command(speed, 0.0),
+            goal if last is None else last.waypoint,
+            [],
+            None if last is None else last.plan,
+            None,
+            {"perception": 0.0, "social": 0.0, "local": 0.0},
+            fault,
+        )
+
+
+def scan_problem(scan: Scan) -> str:
+    """What makes ``scan`` unusable for the stack, '' when nothing: the detector's
+    ``scan_fault`` or no valid return at all (every range NaN or at most 0, as drivers mark
+    a failed beam; ``inf``, nothing within range, is valid)."""
+    fault = scan_fault(scan)
+    if fault:
+        return fault
+    ranges = np.asarray(scan.ranges, float)
+    if not ((ranges > 0) | np.isposinf(ranges)).any():
+        return "no valid return (every range NaN or 0)"
+    return ""

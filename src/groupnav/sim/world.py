@@ -17,6 +17,7 @@ from groupnav.core.motion import Command, RobotLimits
 from groupnav.errors import check_ranges
 from groupnav.perception.types import PriorMap, Scan
 from groupnav.sim.crowd import Agents, Crowd
+from groupnav.sim.faults import SensorFault, apply_faults
 from groupnav.sim.lidar import Lidar, LidarConfig, add_noise, body_circles
 from groupnav.sim.robot import Robot
 from groupnav.sim.scenario import Scenario, place
@@ -69,12 +70,15 @@ class World:
         params: SocialForceParams | None = None,
         seed: int | None = None,
         respawn_ghost: np.ndarray | None = None,
+        faults: tuple[SensorFault, ...] = (),
     ) -> None:
         """``respawn_ghost`` (T, 2): with an invisible robot, where a robot was after each step
         of another run; respawns keep ``respawn_clearance`` from it as they did from that
         robot, so a counterfactual run is not released from the holds the robot caused
-        (its arrivals still differ where the robot changed how a group walked)."""
+        (its arrivals still differ where the robot changed how a group walked). ``faults``:
+        sensor faults injected into the scans."""
         self.scenario = scenario
+        self.faults = tuple(faults)
         self.respawn_ghost = None if respawn_ghost is None else np.asarray(respawn_ghost, float)
         self.steps = 0
         self.seed = scenario.seed if seed is None else seed
@@ -188,7 +192,8 @@ class World:
         pose = self.robot.pose
         clean = self._caster.cast(pose[:2], pose[2], self.segments, centres, radii)
         ranges = add_noise(clean, self.lidar, self.rng)
-        return Scan(self.t, self._caster.angles, ranges, self.pose_estimate(), self.lidar.range_max)
+        scan = Scan(self.t, self._caster.angles, ranges, self.pose_estimate(), self.lidar.range_max)
+        return apply_faults(scan, self.faults) if self.faults else scan
 
     def ground_truth(self) -> GroundTruth:
         c = self.crowd

@@ -1,0 +1,84 @@
+"""Sensor faults: the stack brakes at the robot's limit on unusable scans and drives on after."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from groupnav.cli import main
+from groupnav.errors import GroupnavError
+from groupnav.nav.loop import NavConfig, run_episode
+from groupnav.nav.stack import scan_problem
+from groupnav.perception.types import Scan
+from groupnav.sim.faults import FAULT_KINDS, SensorFault
+from groupnav.sim.scenario import load_scenario
+
+
+@pytest.mark.parametrize("kind", FAULT_KINDS)
+def test_a_two_second_fault_stops_the_robot_within_its_braking_distance_and_it_drives_on(kind):
+    # paper-6groups, seed 0: the robot is at full speed 8 s in, among the crowd
+    scenario = replace(load_scenario("paper-6groups"), duration=14.0)
+    seen = []
+    result = run_episode(
+        scenario,
+        0,
+        NavConfig(planner="group-navigan", faults=(SensorFault(kind, 8.0, 10.0),)),
+        on_step=lambda r: seen.append((r.t, r.true_pose[:2].copy(), r.output.command.v, r.output.fault)),
+    )
+    t = np.array([s[0] for s in seen])
+    xy = np.array([s[1] for s in seen])
+    faulty = np.array([bool(s[3]) for s in seen])
+    steps = np.flatnonzero(faulty)  # 2 s of scans at 10 Hz, from the first stamped at 8 s or later
+    assert len(steps) == 20 and np.all(np.diff(steps) == 1) and 7.95 < t[steps[0]] < 8.15
+    start = int(steps[0])
+    speed = np.hypot(*(xy[start] - xy[start - 1])) / 0.1
+    assert speed > 0.5
+    moved = np.hypot(*(xy[start : start + 20] - xy[start]).T)
+    # v²/2a at 1 m/s² plus the step in which the command was given
+    assert moved.max() <= speed**2 / 2 + speed * 0.1 + 1e-6
+    assert np.ptp(moved[-5:]) < 1e-9  # standing by the end of the fault
+    assert np.hypot(*(xy[-1] - xy[start + 19])) > 1.0  # and driving again after it
+    assert result.metrics["fault_time"] == pytest.approx(2.0) and result.metrics["collisions"] == 0
+
+
+def test_scans_the_stack_cannot_use_are_named():
+    angles = np.linspace(-np.pi, np.pi, 8, endpoint=False)
+    good = Scan(0.0, angles, np.full(8, np.inf), np.zeros(3), 20.0)
+    assert scan_problem(good) == ""  # nothing within range is a valid reading
+    assert "no valid return" in scan_problem(replace(good, ranges=np.full(8, np.nan)))
+    assert "no valid return" in scan_problem(replace(good, ranges=np.zeros(8)))
+    assert "pose" in scan_problem(replace(good, pose=np.array([np.nan, 0.0, 0.0])))
+    assert "beam" in scan_problem(replace(good, angles=angles[:1], ranges=np.ones(1)))
+
+
+def test_fault_flags_are_checked_and_reach_the_episodes(tmp_path, capsys):
+    base = ["nav", "run", "--scenario", "paper-2groups", "--planner", "direct", "--episodes", "1", "--json"]
+    for bad, message in (
+        ("lidar-fog:1:2", "expected one of lidar-dropout"),
+        ("pose-nan:3:1", "must come after"),
+        ("pose-nan:1", "expected KIND:START:END"),
+        ("pose-nan:nan:2", "fault.start"),
+    ):
+        assert main([*base, "--fault", bad]) == 2
+        assert message in capsys.readouterr().err
+    with pytest.raises(GroupnavError, match="fault.end must be"):
+        SensorFault("pose-nan", 1.0, float("inf"))
+
+
+def test_replay_brakes_through_unusable_scans_instead_of_aborting():
+    from groupnav.core.motion import Command
+    from groupnav.integrations.rosbag import replay_scans
+    from groupnav.sim.world import World
+
+    world = World(
+        load_scenario("paper-2groups"),
+        seed=0,
+        faults=(SensorFault("pose-nan", 1.05, 1.55), SensorFault("lidar-dropout", 2.05, 2.55)),
+    )  # 5 scans each
+    scans = []
+    for _ in range(40):
+        scans.append(world.scan())
+        world.step(Command(0.8, 0.0))
+    result = replay_scans(scans, world.prior_map(), world.robot_goal)
+    assert result.summary["scans_replayed"] == 40 and result.summary["fault_scans"] == 10
+    assert result.summary["plans"] >= 5  # planning went on after each fault
