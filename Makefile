@@ -32,8 +32,8 @@ demo: $(STAMP)
 # then the tests.
 test: $(STAMP)
 	$(VENV)/bin/lint-imports --no-cache
-	$(VENV)/bin/ruff check src tests scripts examples benchmarks
-	$(VENV)/bin/ruff format --check src tests scripts examples benchmarks
+	$(VENV)/bin/ruff check src tests scripts examples benchmarks experiments
+	$(VENV)/bin/ruff format --check src tests scripts examples benchmarks experiments
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 

@@ -34,6 +34,7 @@ from groupnav.predict.neural import GeneratorPredictor, build_networks, model_co
 from groupnav.predict.training import TrainConfig, train_step
 
 AGENTS = (5, 10, 30)
+INTENT_TARGETS_MS = {1: 2.0, 20: 10.0}  # group-intent, 1 + 30 agents, its group mask included
 MODELS = ("sgan", "sgan-p", "navigan", "group-navigan")
 TARGETS_MS = {("sgan-p", 30, 1): 1.0, ("group-navigan", 30, 1): 2.0}  # fast path, wall, median
 REPEATS = {1: 200, 20: 60}
@@ -122,6 +123,28 @@ def _train_iterations_per_s(model: str, iterations: int = 5) -> float:
     return iterations / (time.perf_counter() - t0)
 
 
+def _intent_latency() -> dict:
+    """group-intent (untrained weights: the cost does not depend on their values) on one scene
+    of 1 + 30 agents, the group mask from the one-scene classifier included, K = 1 and 20."""
+    from groupnav.predict.intent import IntentConfig, IntentNet, IntentPredictor
+    from groupnav.predict.neural import same_group_flags
+
+    torch.manual_seed(0)
+    predictor = IntentPredictor(IntentNet(IntentConfig()))
+    obs, mask, _ = _scene(31)
+    rng = np.random.default_rng(0)
+    out = {}
+    for k, target in INTENT_TARGETS_MS.items():
+        def call(k=k) -> None:
+            predictor.predict(obs, mask, 8, k, rng=rng, same_group=same_group_flags(obs, mask))
+
+        call()
+        wall, cpu = 1e3 * np.median([_timed(call) for _ in range(REPEATS[k])], axis=0)
+        out[f"1+30_agents_k{k}"] = {"wall_ms": float(wall), "cpu_ms": float(cpu), "target_ms": target,
+                                    "target_met_wall": bool(wall <= target)}
+    return out
+
+
 def run() -> dict:
     threads = torch.get_num_threads()
     results: dict = {"training_iterations_per_s_batch64": {}, "inference_median_ms_1_thread": {}}
@@ -143,6 +166,7 @@ def run() -> dict:
             cv = ConstantVelocityPredictor()
             wall, cpu = np.median([_timed(lambda: cv.predict(obs, mask, 8, 1)) for _ in range(200)], axis=0)
             inference["cv_reference_1+30_agents"] = {"wall_ms": 1e3 * wall, "cpu_ms": 1e3 * cpu}
+            inference["group-intent"] = _intent_latency()
     finally:
         torch.set_num_threads(threads)
     results["torch_threads_for_training"] = threads
