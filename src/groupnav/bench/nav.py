@@ -2,8 +2,10 @@
 local planner) on the paper's scene with 18 people, one thread, and the wall time of a
 whole episode with metrics and counterfactual.
 
-Targets (issue 7): stack median ≤ 10 ms per cycle; a 60 s episode ≤ 10 s wall. The
-simulator step alone is timed in the same process as the reference.
+Targets: stack median ≤ 10 ms per cycle; a 60 s episode ≤ 10 s wall. The simulator step
+alone is timed in the same process as the reference. ``crowd_scaling``: the stack's
+median per cycle as the crowd grows, 6 s of a random scene of pairs (100 people in
+20 m × 10 m, 300 in 40 m × 20 m) beside the paper's 18.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from dataclasses import replace
 from groupnav.core.motion import Command
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.planning.local import build_library
-from groupnav.sim.scenario import load_scenario
+from groupnav.sim.scenario import load_scenario, random_scenario
 from groupnav.sim.world import World
 
 
@@ -39,6 +41,21 @@ def run() -> dict:
             "social_ms_mean": result.timing["social"],
             "local_ms_mean": result.timing["local"],
             "episode_wall_s_per_60_s_simulated": wall * 60.0 / scenario.duration,
+        }
+    out["crowd_scaling"] = {}
+    scenes = {18: replace(scenario, duration=6.0)}
+    scenes.update(
+        {
+            n: replace(random_scenario(n // 2, 2, seed=0, area=area), duration=6.0)
+            for n, area in ((100, (20.0, 10.0)), (300, (40.0, 20.0)))
+        }
+    )
+    for n, scene in scenes.items():
+        out["crowd_scaling"][f"{n}_people"] = {
+            planner: run_episode(scene, 0, NavConfig(planner=planner, counterfactual=False, stop_at_goal=False)).timing[
+                "stack_ms_median"
+            ]
+            for planner in ("direct-timed", "group-navigan")
         }
     out["targets"] = {"stack_ms_median": 10.0, "episode_wall_s_per_60_s_simulated": 10.0}
     return out
