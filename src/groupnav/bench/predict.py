@@ -135,13 +135,18 @@ def _intent_latency() -> dict:
     rng = np.random.default_rng(0)
     out = {}
     for k, target in INTENT_TARGETS_MS.items():
+
         def call(k=k) -> None:
             predictor.predict(obs, mask, 8, k, rng=rng, same_group=same_group_flags(obs, mask))
 
         call()
         wall, cpu = 1e3 * np.median([_timed(call) for _ in range(REPEATS[k])], axis=0)
-        out[f"1+30_agents_k{k}"] = {"wall_ms": float(wall), "cpu_ms": float(cpu), "target_ms": target,
-                                    "target_met_wall": bool(wall <= target)}
+        out[f"1+30_agents_k{k}"] = {
+            "wall_ms": float(wall),
+            "cpu_ms": float(cpu),
+            "target_ms": target,
+            "target_met_wall": bool(wall <= target),
+        }
     return out
 
 
