@@ -13,7 +13,7 @@ that path, and the robot's speed is capped at the path's speed over its first se
 so the local planner (which keeps it safe) slows or detours where the plan does.
 
 Why: a clairvoyant robot that minimises this force disturbs the crowd 4.7 times less than
-``direct`` (scripts/disturbance_bound.py), and with constant-velocity forecasts of the
+``direct`` (experiments/disturbance_bound.py), and with constant-velocity forecasts of the
 true state still 4.4 times less; ``group-navigan`` does not disturb less than ``direct``
 (docs/navigation.md). The force is the simulator's own pair term, so in simulation the
 planner's cost model matches the crowd's; on real people it is a model, not the truth.

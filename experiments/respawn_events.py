@@ -1,6 +1,6 @@
 """How many contacts and group intrusions involve walkers who had just (re)appeared.
 
-Usage: python scripts/respawn_events.py --planner P [--scenario S]
+Usage: python experiments/respawn_events.py --planner P [--scenario S]
 [--respawn-clearance M] [--seed N] [--episodes N] [--recent S] [--set K=V] [--json]
 
 A walker who respawns gets a new ground-truth id, so the first step of its column in

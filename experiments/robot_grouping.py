@@ -1,6 +1,6 @@
 """How often the group classifier puts the robot (agent 0) in a group during episodes.
 
-Usage: python scripts/robot_grouping.py [SEED ...]
+Usage: python experiments/robot_grouping.py [SEED ...]
 
 With Group-Navi GAN the robot's own path hears other agents only through group
 pooling, so if the robot is never grouped its force branch pools only itself.

@@ -1,6 +1,6 @@
 """The social planner's groups against the true ones, at each of its plans over a window of episodes.
 
-Usage: python scripts/trace_groups.py --planner P --seed N [--episodes K] [--start S --end S]
+Usage: python experiments/trace_groups.py --planner P --seed N [--episodes K] [--start S --end S]
 [--scenario S] [--set K=V] [--radius M] [--json]
 
 At each social plan from --start to --end (s), for the tracks within --radius of the robot:

@@ -1,6 +1,6 @@
 """Step by step, what the robot's local planner chose and what the robot did, over a window of one episode.
 
-Usage: python scripts/trace_plans.py --planner P --seed N --start S --end S [--scenario S]
+Usage: python experiments/trace_plans.py --planner P --seed N --start S --end S [--scenario S]
 [--set K=V] [--json]
 
 Each step from --start to --end (s): the robot's place, heading and command (v, yaw rate),

@@ -1,6 +1,6 @@
 """How far the crowd's walk drifts when one walker starts a hair off: the disturbance metric's floor.
 
-Usage: python scripts/crowd_sensitivity.py [--scenario S] [--seed N] [--episodes N]
+Usage: python experiments/crowd_sensitivity.py [--scenario S] [--seed N] [--episodes N]
 [--nudge M[,M...]] [--walkers K] [--at S] [--window S] [--duration S]
 [--set crowd.KEY=VALUE ...] [--json]
 

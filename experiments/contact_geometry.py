@@ -1,6 +1,6 @@
 """Where and how the robot touches people: the geometry of every contact start.
 
-Usage: python scripts/contact_geometry.py --planner P [--scenario S] [--seed N]
+Usage: python experiments/contact_geometry.py --planner P [--scenario S] [--seed N]
 [--episodes N] [--set K=V] [--json]
 
 For each contact start (gap < 0, as the collision metric counts them) it records the

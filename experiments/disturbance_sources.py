@@ -1,6 +1,6 @@
 """Where a planner's pedestrian disturbance comes from, against a robot that never moves.
 
-Usage: python scripts/disturbance_sources.py --planner P [--scenario S] [--seed N]
+Usage: python experiments/disturbance_sources.py --planner P [--scenario S] [--seed N]
 [--episodes N] [--near M] [--json]
 
 Per seed, the planner's episode and its robot-free counterfactual give each walker's

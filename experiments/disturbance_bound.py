@@ -1,6 +1,6 @@
 """How little any robot could disturb the crowd: a clairvoyant, holonomic robot's disturbance.
 
-Usage: python scripts/disturbance_bound.py [--scenario S] [--seed N] [--episodes N]
+Usage: python experiments/disturbance_bound.py [--scenario S] [--seed N] [--episodes N]
 [--deadline S] [--replan S] [--forecast true|cv] [--cell M] [--layer S] [--samples K]
 [--margin M] [--time-weight W] [--window S] [--json]
 
