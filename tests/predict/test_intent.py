@@ -140,3 +140,39 @@ def test_unknown_training_setting_is_refused_by_name():
     assert train_config(["model.modes=3", "pred_len=12"]).model.modes == 3
     with pytest.raises(GroupnavError, match="model.modes must be > 0"):
         train_config(["model.modes=0"])
+
+
+def test_a_known_goal_reaches_the_prediction_and_an_unknown_one_does_not():
+    p = predictor(goal_input=True)
+    obs, mask = walkers([0, 90], [0.4, 0.3]), np.ones((1, 2), bool)
+    same = np.zeros((1, 2, 2), bool)
+    unknown = np.full((1, 2, 2), np.nan)
+    left = unknown.copy()
+    left[0, 0] = obs[0, 0, -1] + [3.0, 2.0]  # agent 0 knows its goal, agent 1 does not
+    none = p.predict(obs, mask, 8, 1, rng=np.random.default_rng(0), same_group=same)
+    nan = p.predict(obs, mask, 8, 1, goals=unknown, rng=np.random.default_rng(0), same_group=same)
+    given = p.predict(obs, mask, 8, 1, goals=left, rng=np.random.default_rng(0), same_group=same)
+    np.testing.assert_array_equal(none, nan)  # NaN means unknown
+    assert np.abs(given - none)[0, 0, 0].max() > 1e-4  # the goal reaches the agent that has it
+    assert p.uses_goals and p.infers_goals and not predictor().uses_goals
+
+
+def test_the_social_planner_gives_a_goal_inferring_model_the_robots_goal_only():
+    from groupnav.perception.types import Track
+    from groupnav.planning.social import SocialPlanner
+
+    seen = {}
+
+    class Recorder(IntentPredictor):
+        def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
+            seen["goals"] = goals
+            return super().predict(obs, mask, pred_len, num_samples, goals, rng, same_group)
+
+    torch.manual_seed(0)
+    planner = SocialPlanner(Recorder(IntentNet(IntentConfig(goal_input=True))))
+    history = walkers([0], [0.4])[0, 0]
+    walker = walkers([0, 0], [0.4, 0.4])[0, 1] + [0.0, 1.0]
+    track = Track(7, 0.0, walker[-1], (walker[-1] - walker[-2]) / 0.4, np.eye(2), walker, 8, 3.2, 0)
+    planner.plan(0.0, history, [track], np.array([20.0, 0.0]))
+    goals = seen["goals"][0]
+    assert np.isfinite(goals[0]).all() and np.isnan(goals[1]).all()

@@ -256,6 +256,9 @@ PLANNERS: dict[str, Planner] = {
     "navigan": Planner(_social, TIME_AWARE, "navigan"),  # pooling without groups
     "sgan": Planner(_social, TIME_AWARE, "sgan"),  # a predictor that does not know the goal
     "cv": Planner(_social, TIME_AWARE, "cv"),  # the robot's own constant-velocity extrapolation
+    # ours: group-intent plans the robot's path with its own goal known, nobody else's, and no
+    # following rule: whether the robot falls in with a group is the model's
+    "group-intent": Planner(_social, TIME_AWARE, "group-intent-goal", social=SocialPlannerConfig(follow_groups=False)),
     "least-force": Planner(_least_force, TIME_AWARE),  # ours: the path that pushes people least
     "oracle-least-force": Planner(_least_force, TIME_AWARE, oracle=True),  # its perception ablation
     **{name: Planner(classical(name), None) for name in CONTROLLERS},  # classical robots

@@ -231,8 +231,12 @@ class SocialPlanner:
         mask = np.ones(obs.shape[:2], bool)
         goals = None
         if self.predictor.uses_goals:
-            # pedestrians' goals: as far along their velocity as a 1 m/s walker gets in goal_reach
-            goals = constant_velocity_goal(obs, max(self.pred_len, round(c.goal_reach / STEP)))
+            # pedestrians' goals: inferred by the model, or as far along their velocity as a
+            # 1 m/s walker gets in goal_reach
+            if self.predictor.infers_goals:
+                goals = np.full(obs.shape[:2] + (2,), np.nan)
+            else:
+                goals = constant_velocity_goal(obs, max(self.pred_len, round(c.goal_reach / STEP)))
             goals[0, 0] = self.robot_subgoal(here, goal)
         k = c.num_samples if self.predictor.stochastic else 1
         flags = None

@@ -19,6 +19,7 @@ class Predictor(abc.ABC):
     stochastic: bool = False  # False: every one of the K samples is the same
     uses_goals: bool = False  # True: ``predict`` needs ``goals``
     uses_groups: bool = False  # True: ``predict`` needs ``same_group``, the I_ij of group pooling
+    infers_goals: bool = False  # True: goals only where known (NaN elsewhere); it infers the others
 
     @abc.abstractmethod
     def predict(

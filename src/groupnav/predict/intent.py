@@ -41,9 +41,20 @@ class IntentConfig:
     groups: bool = True  # False: the model hears no groups (no group branch, I_ij read as all zeros)
     min_sigma: float = 0.03  # m, floor of every step's spread in the likelihood
     residual_scale: float = 0.1  # m per step of one unit of the head's residual output
+    # True: an agent may be given a goal (where to be at the horizon), as the robot knows its
+    # own; training gives goal_share of the agents their final position plus goal_noise
+    goal_input: bool = False
+    goal_share: float = 0.3
+    goal_noise: float = 0.3  # m, standard deviation per axis
 
     def __post_init__(self) -> None:
-        check_ranges(self, "model", positive=("obs_len", "pred_len", "modes", "hidden", "min_sigma", "residual_scale"))
+        check_ranges(
+            self,
+            "model",
+            positive=("obs_len", "pred_len", "modes", "hidden", "min_sigma", "residual_scale"),
+            non_negative=("goal_share", "goal_noise"),
+            at_most={"goal_share": 1.0},
+        )
         if self.obs_len < 2:
             raise GroupnavError(f"model.obs_len must be at least 2 (a heading needs two samples), got {self.obs_len}")
 
@@ -81,7 +92,8 @@ class IntentNet(nn.Module):
         super().__init__()
         c, h = config, config.hidden
         self.config = config
-        self.own = nn.Sequential(nn.Linear(2 * (c.obs_len - 1), h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+        own_in = 2 * (c.obs_len - 1) + (3 if c.goal_input else 0)  # + [goal offset, known]
+        self.own = nn.Sequential(nn.Linear(own_in, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
         self.pair = nn.Sequential(nn.Linear(7, h), nn.ReLU(), nn.Linear(h, h))
         self.query, self.key = nn.Linear(h, h), nn.Linear(h, h)
         self.group_query, self.group_key = nn.Linear(h, h), nn.Linear(h, h)
@@ -95,8 +107,11 @@ class IntentNet(nn.Module):
         weight = torch.softmax(score.masked_fill(~allowed, -1e9), -1) * allowed.to(own.dtype)
         return (weight[..., None] * pairs).sum(2)
 
-    def forward(self, obs: torch.Tensor, mask: torch.Tensor, same_group: torch.Tensor) -> tuple[torch.Tensor, ...]:
-        """``obs`` (B, N, obs_len, 2), ``mask`` (B, N), ``same_group`` (B, N, N) bool →
+    def forward(
+        self, obs: torch.Tensor, mask: torch.Tensor, same_group: torch.Tensor, goals: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, ...]:
+        """``obs`` (B, N, obs_len, 2), ``mask`` (B, N), ``same_group`` (B, N, N) bool, ``goals``
+        (B, N, 2) with NaN where an agent's goal is unknown (read with ``goal_input`` only) →
         mode paths (B, N, M, T, 2) and endpoint log-spreads (B, N, M, 2), agent frame;
         mode logits (B, N, M); the frames' origins and headings (B, N, 2)."""
         c = self.config
@@ -104,7 +119,12 @@ class IntentNet(nn.Module):
         if not c.groups:
             same_group = torch.zeros_like(same_group)
         last, u, step = agent_frames(obs)
-        own = self.own(_rotate(obs[..., 1:, :] - obs[..., :-1, :], u[..., None, :]).reshape(b, n, -1))
+        own_in = _rotate(obs[..., 1:, :] - obs[..., :-1, :], u[..., None, :]).reshape(b, n, -1)
+        if c.goal_input:
+            known = torch.zeros(b, n, dtype=torch.bool) if goals is None else torch.isfinite(goals).all(-1)
+            ahead = torch.zeros(b, n, 2) if goals is None else torch.nan_to_num(_rotate(goals - last, u))
+            own_in = torch.cat([own_in, ahead * known[..., None], known[..., None].to(obs.dtype)], -1)
+        own = self.own(own_in)
         ui = u[:, :, None].expand(b, n, n, 2)
         offset = _rotate(last[:, None] - last[:, :, None], ui)  # (B, i, j, 2): where j is, seen by i
         velocity = _rotate(step[:, None].expand(b, n, n, 2), ui)
@@ -132,12 +152,23 @@ def _ramp(pred_len: int, dtype: torch.dtype) -> torch.Tensor:
 
 
 def intent_loss(
-    net: IntentNet, obs: torch.Tensor, future: torch.Tensor, mask: torch.Tensor, same_group: torch.Tensor
+    net: IntentNet,
+    obs: torch.Tensor,
+    future: torch.Tensor,
+    mask: torch.Tensor,
+    same_group: torch.Tensor,
+    generator: torch.Generator | None = None,
 ) -> torch.Tensor:
     """Mixture NLL of the true path (per step, a Gaussian of each mode's spread ramped to
     its endpoint, floored at ``min_sigma``), per step, plus the best mode's ADE."""
     c = net.config
-    paths, log_sigma, logit, last, u = net(obs, mask, same_group)
+    goals = None
+    if c.goal_input:  # a given goal is a noisy hint: copying it is not the optimum
+        b, n = mask.shape
+        given = torch.rand(b, n, generator=generator) < c.goal_share
+        noisy = future[..., -1, :] + c.goal_noise * torch.randn(b, n, 2, generator=generator)
+        goals = torch.where(given[..., None], noisy, torch.full_like(noisy, float("nan")))
+    paths, log_sigma, logit, last, u = net(obs, mask, same_group, goals)
     truth = _rotate(future - last[..., None, :], u[..., None, :])[:, :, None]  # (B, N, 1, T, 2)
     sigma = log_sigma.exp()[..., None, :] * _ramp(c.pred_len, obs.dtype)[:, None] + c.min_sigma
     err = truth - paths
@@ -153,10 +184,12 @@ class IntentPredictor(Predictor):
     name = "group-intent"
     stochastic = True
     uses_groups = True
+    infers_goals = True
 
     def __init__(self, net: IntentNet) -> None:
         self.net = net.eval()
         self.config = net.config
+        self.uses_goals = net.config.goal_input  # goals where known, NaN elsewhere: the robot's own
 
     def predict(self, obs, mask, pred_len, num_samples=1, goals=None, rng=None, same_group=None):
         c = self.config
@@ -173,6 +206,7 @@ class IntentPredictor(Predictor):
                 torch.as_tensor(obs, dtype=torch.float32),
                 torch.as_tensor(mask, dtype=torch.bool),
                 torch.as_tensor(same_group, dtype=torch.bool),
+                None if goals is None or not c.goal_input else torch.as_tensor(goals, dtype=torch.float32),
             )
             w, n, modes = logit.shape
             # sample 0: the most likely mode's path; the others drawn

@@ -38,7 +38,10 @@ from groupnav.predict.intent import (
 )
 from groupnav.predict.neural import data_protocol, windows_same_group
 
-MODEL = "group-intent"
+
+def model_name(config: IntentConfig) -> str:
+    """The model a checkpoint holds: ``group-intent``, or ``group-intent-goal`` when it takes goals."""
+    return "group-intent-goal" if config.goal_input else "group-intent"
 
 
 @dataclass(frozen=True)
@@ -164,7 +167,7 @@ def train_intent(
         optimizer = torch.optim.Adam(net.parameters(), lr=config.lr)
         epoch, best, elapsed = 0, math.inf, 0.0
         if resume and last_path.exists():
-            state = load_checkpoint(last_path, model_type=MODEL, protocol=protocol)
+            state = load_checkpoint(last_path, model_type=model_name(m), protocol=protocol)
             if state.get("train_config") != asdict(config):
                 raise GroupnavError(f"{last_path} was trained with other settings; resume with the same --set values")
             net = intent_from_state(state, str(last_path))
@@ -188,7 +191,7 @@ def train_intent(
                 if torch.rand(1, generator=gen).item() < 0.5:  # the mirrored scene, groups unchanged
                     flip = torch.tensor([1.0, -1.0])
                     obs, future = obs * flip, future * flip
-                loss = intent_loss(net, obs, future, mask, same)
+                loss = intent_loss(net, obs, future, mask, same, gen)
                 optimizer.zero_grad()
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(net.parameters(), config.clip)
@@ -199,7 +202,7 @@ def train_intent(
             improved = val["score"] < best
             best = min(best, val["score"])
             record = {
-                "model_type": MODEL,
+                "model_type": model_name(m),
                 "data_protocol": protocol,
                 **intent_state(net),
                 "epoch": epoch,
@@ -244,10 +247,10 @@ def train_intent(
     }
 
 
-def load_intent(checkpoint: str | os.PathLike, split: str | None) -> IntentPredictor:
+def load_intent(checkpoint: str | os.PathLike, split: str | None, model: str = "group-intent") -> IntentPredictor:
     """The predictor of a ``best.pt``/shipped checkpoint; one trained for another split's test
     scene is refused."""
-    state = load_checkpoint(checkpoint, model_type=MODEL)
+    state = load_checkpoint(checkpoint, model_type=model)
     trained_for = state.get("data_protocol", {}).get("split")
     if split is not None and trained_for not in (split, None):
         raise GroupnavError(

@@ -32,20 +32,25 @@ def _neural(model: str) -> Callable[[str | None, str | None], Predictor]:
     return factory
 
 
-def _intent(split: str | None, checkpoint: str | None) -> Predictor:
-    from groupnav.predict.intent_training import load_intent  # torch only when a neural model is used
+def _intent(model: str, train_flag: str = "") -> Callable[[str | None, str | None], Predictor]:
+    """The factory of a group-intent model: its shipped weights for the split, or a checkpoint."""
 
-    if checkpoint is None:
-        if split is None:
-            raise GroupnavError("model 'group-intent' needs --checkpoint or --weights SPLIT on your own files")
-        path = shipped_weights("group-intent", split)
-        if not path.is_file():
-            raise MissingWeights(
-                f"no shipped group-intent weights for split {split!r} ({path.name}); train them with "
-                f"`groupnav predict train --model group-intent --split {split}` and pass --checkpoint"
-            )
-        checkpoint = str(path)
-    return load_intent(checkpoint, split)
+    def factory(split: str | None, checkpoint: str | None) -> Predictor:
+        from groupnav.predict.intent_training import load_intent  # torch only when a neural model is used
+
+        if checkpoint is None:
+            if split is None:
+                raise GroupnavError(f"model {model!r} needs --checkpoint or --weights SPLIT on your own files")
+            path = shipped_weights(model, split)
+            if not path.is_file():
+                raise MissingWeights(
+                    f"no shipped {model} weights for split {split!r} ({path.name}); train them with "
+                    f"`groupnav predict train --model group-intent --split {split}{train_flag}` and pass --checkpoint"
+                )
+            checkpoint = str(path)
+        return load_intent(checkpoint, split, model)
+
+    return factory
 
 
 MODELS: dict[str, ModelSpec] = {
@@ -67,7 +72,15 @@ MODELS: dict[str, ModelSpec] = {
         _neural("group-navigan"), uses_goals=True, neural=True, description="Group-Navi GAN: group pooling"
     ),
     "group-intent": ModelSpec(
-        _intent, neural=True, description="ours: a mixture of intentions from the observed scene, group attention"
+        _intent("group-intent"),
+        neural=True,
+        description="ours: a mixture of intentions from the observed scene, group attention",
+    ),
+    "group-intent-goal": ModelSpec(
+        _intent("group-intent-goal", " --set model.goal_input=true"),
+        uses_goals=True,
+        neural=True,
+        description="ours: group-intent that also takes the goals it is given (the robot's), NaN elsewhere",
     ),
 }
 
