@@ -1,37 +1,43 @@
 """How often the group classifier puts the robot (agent 0) in a group during episodes.
 
-Usage: python experiments/robot_grouping.py [SEED ...]
+    python experiments/robot_grouping.py [--planner group-intent] [--scenario paper-2groups] [--seeds 0 1 2 3 4]
 
-With Group-Navi GAN the robot's own path hears other agents only through group
-pooling, so if the robot is never grouped its force branch pools only itself.
+Group-aware models hear others' groups through I_ij; the robot falls in with a group by
+the model only if the classifier groups it with one. Counted over the distinct plans of
+each episode (the plan's I_ij, row 0).
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 
-import groupnav.predict.neural as neural
+import numpy as np
+
 from groupnav.nav.loop import NavConfig, run_episode
 from groupnav.sim.scenario import load_scenario
 
 
-def main(seeds: list[int]) -> None:
-    grouped: list[bool] = []
-    classify = neural.same_group_flags
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--planner", default="group-intent")
+    parser.add_argument("--scenario", default="paper-2groups")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario)
+    total = grouped = 0
+    for seed in args.seeds:
+        plans: dict[int, bool] = {}
 
-    def recording(obs, mask, dt=None):
-        flags = classify(obs, mask, dt)
-        grouped.append(bool(flags[0, 0].any()))
-        return flags
+        def hook(record, plans: dict[int, bool] = plans) -> None:  # this episode's
+            plan = record.plan
+            if plan is not None and plan.same_group is not None and id(plan) not in plans:
+                plans[id(plan)] = bool(np.asarray(plan.same_group)[0, 1:].any())
 
-    neural.same_group_flags = recording  # observe the planner's own calls
-    for seed in seeds:
-        grouped.clear()
-        run_episode(
-            load_scenario("paper-6groups"), seed, NavConfig(planner="group-navigan-paper", counterfactual=False)
-        )
-        print(f"seed {seed}: robot in a group at {sum(grouped)} of {len(grouped)} planning calls")
+        run_episode(scenario, seed, NavConfig(planner=args.planner, counterfactual=False), on_step=hook)
+        print(f"seed {seed}: robot in a group in {sum(plans.values())} of {len(plans)} plans")
+        total, grouped = total + len(plans), grouped + sum(plans.values())
+    print(f"all: {grouped} of {total} plans ({100 * grouped / max(total, 1):.1f} %)")
 
 
 if __name__ == "__main__":
-    main([int(s) for s in sys.argv[1:]] or [0, 1, 2])
+    main()
