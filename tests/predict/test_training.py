@@ -243,3 +243,11 @@ def test_bad_checkpoints_are_one_line_errors_naming_the_file(tiny_root, tmp_path
         err = capsys.readouterr().err
         assert code == 2 and str(tmp_path / name) in err and expected[name] in err, (name, err)
         assert len(err.strip().splitlines()) == 1
+
+
+def test_a_time_budget_that_is_not_a_finite_number_is_refused(capsys):
+    from groupnav.cli import main
+
+    for budget in ("nan", "inf", "-1"):
+        assert main(["predict", "train", "--model", "sgan", "--split", "eth", "--max-minutes", budget]) == 2
+        assert "--max-minutes" in capsys.readouterr().err

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from groupnav.cli.args import seed_arg
+from groupnav.cli.args import number_arg, seed_arg
 from groupnav.cli.data import add_data_dir_option
 from groupnav.data.splits import SPLITS, check_split
 from groupnav.data.windows import WindowConfig, load_windows
@@ -315,7 +315,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tr.add_argument(
         "--force", action="store_true", help="start afresh in an OUT that holds a run (its files are removed)"
     )
-    tr.add_argument("--max-minutes", type=float, help="stop cleanly after this much wall time (resume later)")
+    tr.add_argument("--max-minutes", type=number_arg(0), help="stop cleanly after this much wall time (resume later)")
     tr.add_argument("--seed", type=seed_arg, help="seed (default 0)")
     tr.add_argument("--device", help="auto (default: CUDA when present), cpu, cuda")
     tr.add_argument("--json", action="store_true", help="print the summary as JSON")
