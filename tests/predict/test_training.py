@@ -249,5 +249,6 @@ def test_a_time_budget_that_is_not_a_finite_number_is_refused(capsys):
     from groupnav.cli import main
 
     for budget in ("nan", "inf", "-1"):
-        assert main(["predict", "train", "--model", "sgan", "--split", "eth", "--max-minutes", budget]) == 2
-        assert "--max-minutes" in capsys.readouterr().err
+        with pytest.raises(SystemExit) as stop:  # argparse's usage error
+            main(["predict", "train", "--model", "sgan", "--split", "eth", "--max-minutes", budget])
+        assert stop.value.code == 2 and "--max-minutes: expected a finite number >= 0" in capsys.readouterr().err
