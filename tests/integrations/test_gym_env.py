@@ -113,3 +113,11 @@ def test_a_negative_discomfort_distance_is_refused():
     with pytest.raises(GroupnavError, match="reward.discomfort_distance must be >= 0"):
         gym_env.RewardConfig(discomfort_distance=-0.2)
     assert gym_env.RewardConfig(progress=-1.0, success=-1.0).progress == -1.0  # weights take either sign
+
+
+def test_a_render_mode_it_cannot_serve_is_refused_up_front():
+    from groupnav.errors import GroupnavError
+    from groupnav.integrations.gym_env import CrowdNavEnv
+
+    with pytest.raises(GroupnavError, match="render_mode 'human': this environment renders nothing"):
+        CrowdNavEnv("paper-2groups", render_mode="human")

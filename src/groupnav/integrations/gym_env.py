@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from groupnav.core.motion import Command
-from groupnav.errors import check_ranges
+from groupnav.errors import GroupnavError, check_ranges
 from groupnav.integrations import require
 from groupnav.nav.stack import NavigationStack
 from groupnav.perception.types import Track
@@ -74,6 +74,11 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
         self.scenario = load_scenario(scenario) if isinstance(scenario, str) else scenario
         self.max_tracks = int(max_tracks)
         self.reward_config = reward
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise GroupnavError(
+                f"render_mode {render_mode!r}: this environment renders nothing (record an "
+                "episode for Foxglove with `groupnav nav run ... --mcap FILE` instead)"
+            )
         self.render_mode = render_mode
         probe = World(self.scenario)
         self._prior_map = probe.prior_map()  # built once: its lookup grid is reused by every episode
