@@ -62,7 +62,7 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
     the environment's generator, so a seeded sequence of episodes repeats.
     """
 
-    metadata = {"render_modes": [], "render_fps": 10}
+    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 10}
 
     def __init__(
         self,
