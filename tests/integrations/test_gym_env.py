@@ -121,3 +121,17 @@ def test_a_render_mode_it_cannot_serve_is_refused_up_front():
 
     with pytest.raises(GroupnavError, match="render_mode 'human': this environment renders nothing"):
         CrowdNavEnv("paper-2groups", render_mode="human")
+
+
+def test_the_observation_carries_the_tracked_groups():
+    from groupnav.integrations.gym_env import CrowdNavEnv
+
+    env = CrowdNavEnv("paper-2groups")
+    obs, _ = env.reset(seed=0)
+    for _ in range(30):  # 3 s: tracks confirmed, 8-sample histories filled
+        obs, *_ = env.step(np.array([0.5, 0.0], np.float32))
+    assert obs in env.observation_space
+    group, mask = obs["tracks_group"], obs["tracks_mask"]
+    assert (group[mask == 0] == -1).all()
+    labels, counts = np.unique(group[group >= 0], return_counts=True)
+    assert len(labels) >= 1 and (counts >= 2).all()  # groups of two or more among the tracks

@@ -15,9 +15,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.sparse.csgraph import connected_components
 
 from groupnav.core.motion import Command
 from groupnav.errors import GroupnavError, check_ranges
+from groupnav.groups.fast import scene_same_group
 from groupnav.integrations import require
 from groupnav.nav.stack import NavigationStack
 from groupnav.perception.types import Track
@@ -95,6 +97,9 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
                     np.tile(-track, (self.max_tracks, 1)), np.tile(track, (self.max_tracks, 1)), dtype=np.float32
                 ),
                 "tracks_mask": spaces.MultiBinary(self.max_tracks),
+                # per track, its social group among the observed tracks (0, 1, ... by nearest
+                # member; -1 alone or no track), from the group classifier on their histories
+                "tracks_group": spaces.Box(-1, self.max_tracks - 1, (self.max_tracks,), dtype=np.int64),
             }
         )
         self.action_space = spaces.Box(
@@ -154,20 +159,23 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
         goal = (world.robot_goal - pose[:2]) @ to_robot
         yaw = math.atan2(math.sin(pose[2]), math.cos(pose[2]))
         robot = np.array([pose[0], pose[1], yaw, world.robot.v, world.robot.omega, goal[0], goal[1]])
-        features, mask = self._track_features(tracks, pose[:2], to_robot)
+        features, mask, group = self._track_features(tracks, pose[:2], to_robot)
         box = self.observation_space
         return {
             "robot": np.clip(robot.astype(np.float32), box["robot"].low, box["robot"].high),
             "tracks": np.clip(features.astype(np.float32), box["tracks"].low, box["tracks"].high),
             "tracks_mask": mask,
+            "tracks_group": group,
         }
 
     def _track_features(
         self, tracks: list[Track], here: np.ndarray, to_robot: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(max_tracks, 4): each track's position and velocity in the robot frame, nearest first."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(max_tracks, 4): each track's position and velocity in the robot frame, nearest
+        first; which are tracks; and each one's group label among them."""
         features = np.zeros((self.max_tracks, 4))
         mask = np.zeros(self.max_tracks, np.int8)
+        group = np.full(self.max_tracks, -1, np.int64)
         if tracks:
             rel = np.array([t.position for t in tracks]) - here
             order = np.argsort(np.linalg.norm(rel, axis=1))[: self.max_tracks]
@@ -175,7 +183,13 @@ class CrowdNavEnv(gym.Env):  # type: ignore[name-defined]  # gym: the module req
             features[: len(order), :2] = rel[order] @ to_robot
             features[: len(order), 2:] = vel[order] @ to_robot
             mask[: len(order)] = 1
-        return features, mask
+            if len(order) >= 2:
+                flags = scene_same_group(np.stack([tracks[i].history for i in order]))
+                _, labels = connected_components(flags, directed=False)
+                grouped = np.bincount(labels)[labels] >= 2
+                _, dense = np.unique(labels[grouped], return_inverse=True)  # numbered by nearest member
+                group[: len(order)][grouped] = dense
+        return features, mask, group
 
 
 if ENV_ID not in gym.registry:
