@@ -42,6 +42,18 @@ def test_malformed_obsmat_names_line(tmp_path: Path):
         load_sequence(tmp_path / "s")
 
 
+def test_a_frame_id_far_beyond_the_others_is_refused_not_allocated(tmp_path: Path):
+    write_sequence(tmp_path / "s", seed=0)
+    obs = tmp_path / "s" / "obsmat.txt"
+    lines = obs.read_text().splitlines()
+    fields = lines[-1].split()
+    fields[0] = "1e11"  # one sample 1e11 frames on: a grid of 1e10 samples before this check
+    lines[-1] = " ".join(fields)
+    obs.write_text("\n".join(lines))
+    with pytest.raises(DataFormatError, match=r"obsmat.txt: frame ids jump from .* expected a recording with regular"):
+        load_sequence(tmp_path / "s")
+
+
 def test_missing_ids_warned_and_nan_tracks_counted(tmp_path: Path):
     write_sequence(tmp_path / "s", seed=0)
     (tmp_path / "s" / "groups.txt").write_text("1 2\n3 4 99 100\n")

@@ -22,6 +22,7 @@ SEQUENCES = ("eth", "hotel", "zara01", "zara02", "students03")
 SPLIT_SEQUENCE = {"eth": "eth", "hotel": "hotel", "univ": "students03", "zara1": "zara01", "zara2": "zara02"}
 STEP_S = 0.4  # annotation interval of every sequence (info.txt of ETH/HOTEL; UCY at 2.5 Hz)
 OBSMAT_COLUMNS = 8  # frame id x z y vx vz vy
+MAX_GAP_STEPS = 10_000  # a longer jump between frame ids is a broken file, not a pause
 
 
 @dataclass
@@ -114,10 +115,19 @@ def _time_index(frames: np.ndarray, path: Path) -> tuple[np.ndarray, np.ndarray]
     if len(unique) == 1:
         return unique, np.zeros(1, dtype=int)
     diffs = np.diff(unique)
-    step = np.bincount(diffs.astype(int)).argmax()
+    values, counts = np.unique(diffs, return_counts=True)  # the modal step, in memory of the diffs
+    step = values[counts.argmax()]
     if step <= 0:
         raise DataFormatError(f"{path}: frame ids must be integers that increase by a regular step")
-    index = np.concatenate([[0], np.cumsum(np.maximum(1, np.rint(diffs / step)).astype(int))])
+    gaps = np.maximum(1, np.rint(diffs / step))
+    if gaps.max() > MAX_GAP_STEPS:
+        k = int(gaps.argmax())
+        raise DataFormatError(
+            f"{path}: frame ids jump from {unique[k]:.0f} to {unique[k + 1]:.0f}, "
+            f"{gaps[k]:.0f} steps of {step:.0f}: expected a recording with regular frames "
+            f"(gaps of at most {MAX_GAP_STEPS} steps)"
+        )
+    index = np.concatenate([[0], np.cumsum(gaps.astype(int))])
     return unique, index
 
 
