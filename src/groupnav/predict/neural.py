@@ -9,13 +9,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from groupnav.errors import GroupnavError, MissingWeights
+from groupnav.errors import GroupnavError
 from groupnav.predict.base import Predictor
 from groupnav.predict.batching import make_batch
 from groupnav.predict.checkpoint import load_checkpoint
 from groupnav.predict.navigan import NaviGANConfig, NaviGANGenerator
 from groupnav.predict.sgan import SGANConfig, SGANDiscriminator, SGANGenerator, integrate
-from groupnav.predict.weights import shipped_weights
+from groupnav.predict.weights import checkpoint_or_shipped
 
 if TYPE_CHECKING:
     from groupnav.groups.model import PairClassifier
@@ -140,15 +140,7 @@ def load_predictor(
 ) -> GeneratorPredictor:
     """A trained model: ``checkpoint`` if given, else the shipped weights for ``split``;
     ``fast``: single scenes take the numpy fast path."""
-    if checkpoint is None:
-        if split is None:
-            raise GroupnavError(f"model {model!r} needs --checkpoint when evaluated on your own files")
-        checkpoint = shipped_weights(model, split)
-        if not checkpoint.is_file():
-            raise MissingWeights(
-                f"no shipped {model} weights for split {split!r} ({checkpoint.name}); train them with "
-                f"`groupnav predict train --model {model} --split {split}` and pass --checkpoint"
-            )
+    checkpoint = checkpoint_or_shipped(model, split, checkpoint)
     state = load_checkpoint(checkpoint, model_type=model)
     lacking = [k for k in ("data_protocol", "model_config", "generator") if not isinstance(state.get(k), dict)]
     if lacking:

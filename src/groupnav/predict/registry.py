@@ -9,10 +9,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from groupnav.errors import GroupnavError, MissingWeights
+from groupnav.errors import GroupnavError
 from groupnav.predict.base import Predictor
 from groupnav.predict.baselines import ConstantVelocityPredictor, LinearPredictor, NoisyHeadingCVPredictor
-from groupnav.predict.weights import shipped_weights
+from groupnav.predict.weights import checkpoint_or_shipped
 
 
 @dataclass(frozen=True)
@@ -32,23 +32,13 @@ def _neural(model: str) -> Callable[[str | None, str | None], Predictor]:
     return factory
 
 
-def _intent(model: str, train_flag: str = "") -> Callable[[str | None, str | None], Predictor]:
+def _intent(model: str, train: str = "group-intent") -> Callable[[str | None, str | None], Predictor]:
     """The factory of a group-intent model: its shipped weights for the split, or a checkpoint."""
 
     def factory(split: str | None, checkpoint: str | None) -> Predictor:
         from groupnav.predict.intent_training import load_intent  # torch only when a neural model is used
 
-        if checkpoint is None:
-            if split is None:
-                raise GroupnavError(f"model {model!r} needs --checkpoint or --weights SPLIT on your own files")
-            path = shipped_weights(model, split)
-            if not path.is_file():
-                raise MissingWeights(
-                    f"no shipped {model} weights for split {split!r} ({path.name}); train them with "
-                    f"`groupnav predict train --model group-intent --split {split}{train_flag}` and pass --checkpoint"
-                )
-            checkpoint = str(path)
-        return load_intent(checkpoint, split, model)
+        return load_intent(checkpoint_or_shipped(model, split, checkpoint, train), split, model)
 
     return factory
 
@@ -77,7 +67,7 @@ MODELS: dict[str, ModelSpec] = {
         description="ours: a mixture of intentions from the observed scene, group attention",
     ),
     "group-intent-goal": ModelSpec(
-        _intent("group-intent-goal", " --set model.goal_input=true"),
+        _intent("group-intent-goal", "group-intent --set model.goal_input=true"),
         uses_goals=True,
         neural=True,
         description="ours: group-intent that also takes the goals it is given (the robot's), NaN elsewhere",

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+
+from groupnav.errors import GroupnavError, MissingWeights
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 
@@ -11,3 +14,21 @@ def shipped_weights(model: str, split: str, obs_len: int = 8, pred_len: int = 8)
     """Where the shipped checkpoint of ``model`` for ``split`` lies (it may not exist: the
     baselines have none)."""
     return WEIGHTS_DIR / f"{model}_{split}_{obs_len}_{pred_len}.pt"
+
+
+def checkpoint_or_shipped(
+    model: str, split: str | None, checkpoint: str | os.PathLike | None, train: str | None = None
+) -> str | os.PathLike:
+    """``checkpoint``, else the shipped weights of ``model`` for ``split``; none shipped is
+    an error naming the command that trains them (``train``: its model and flags)."""
+    if checkpoint is not None:
+        return checkpoint
+    if split is None:
+        raise GroupnavError(f"model {model!r} needs --checkpoint (or --weights SPLIT) when evaluated on your own files")
+    path = shipped_weights(model, split)
+    if not path.is_file():
+        raise MissingWeights(
+            f"no shipped {model} weights for split {split!r} ({path.name}); train them with "
+            f"`groupnav predict train --model {train or model} --split {split}` and pass --checkpoint"
+        )
+    return path
