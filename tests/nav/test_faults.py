@@ -8,7 +8,7 @@ import pytest
 from groupnav.cli import main
 from groupnav.errors import GroupnavError
 from groupnav.nav.loop import NavConfig, run_episode
-from groupnav.nav.stack import scan_problem
+from groupnav.perception.detector import scan_fault
 from groupnav.perception.types import Scan
 from groupnav.sim.faults import FAULT_KINDS, SensorFault
 from groupnav.sim.scenario import load_scenario
@@ -44,11 +44,11 @@ def test_a_two_second_fault_stops_the_robot_within_its_braking_distance_and_it_d
 def test_scans_the_stack_cannot_use_are_named():
     angles = np.linspace(-np.pi, np.pi, 8, endpoint=False)
     good = Scan(0.0, angles, np.full(8, np.inf), np.zeros(3), 20.0)
-    assert scan_problem(good) == ""  # nothing within range is a valid reading
-    assert "no valid return" in scan_problem(replace(good, ranges=np.full(8, np.nan)))
-    assert "no valid return" in scan_problem(replace(good, ranges=np.zeros(8)))
-    assert "pose" in scan_problem(replace(good, pose=np.array([np.nan, 0.0, 0.0])))
-    assert "beam" in scan_problem(replace(good, angles=angles[:1], ranges=np.ones(1)))
+    assert scan_fault(good) == ""  # nothing within range is a valid reading
+    assert "no valid return" in scan_fault(replace(good, ranges=np.full(8, np.nan)))
+    assert "no valid return" in scan_fault(replace(good, ranges=np.zeros(8)))
+    assert "pose" in scan_fault(replace(good, pose=np.array([np.nan, 0.0, 0.0])))
+    assert "beam" in scan_fault(replace(good, angles=angles[:1], ranges=np.ones(1)))
 
 
 def test_fault_flags_are_checked_and_reach_the_episodes(tmp_path, capsys):

@@ -1,9 +1,10 @@
 """The robot's navigation stack: a scan (stamped with the pose estimate) and the odometry in,
 a velocity command out. This is where the command comes from.
 
-A scan the robot cannot trust (too few beams, bad beam angles, no valid return, a pose
-that is not finite) is a fault: the command then brakes at the robot's acceleration
-limit, perception and planning wait, and both go on with the next valid scan.
+A scan the robot cannot trust (the detector's ``scan_fault``: too few beams, bad beam
+angles, no valid return, a pose that is not finite) is a fault: the command then brakes
+at the robot's acceleration limit, perception and planning wait, and both go on with the
+next valid scan.
 
 Every scan (10 Hz on the paper's robot) goes through perception (prior-map subtraction,
 clustering, tracking); the tracks go to the planner, which owns its own cadence. A
@@ -76,7 +77,6 @@ class NavigationStack:
     ) -> None:
         """``dt`` (s) is the time one command is applied (the scan period); ``seed`` seeds the
         planner's sampling; ``predictor`` replaces the one the config names (already loaded)."""
-        self.config = config
         self.perception = Perception(prior_map, config.detector)
         self.controller: Controller = PLANNERS[config.planner].build(config, prior_map, limits, dt, seed, predictor)
         self.oracle = PLANNERS[config.planner].oracle
@@ -94,7 +94,7 @@ class NavigationStack:
         """The command for the next ``dt`` s. ``odometry`` is the measured (v, ω); ``goal`` the
         navigation goal, map frame; ``truth`` replaces the tracks and groups in the oracle
         ablations (it is ignored by the other planners)."""
-        fault = scan_problem(scan)
+        fault = scan_fault(scan)
         if fault:
             return self._brake(scan, odometry, np.asarray(goal, float), fault)
         t0 = time.perf_counter()
@@ -127,16 +127,3 @@ class NavigationStack:
             {"perception": 0.0, "social": 0.0, "local": 0.0},
             fault,
         )
-
-
-def scan_problem(scan: Scan) -> str:
-    """What makes ``scan`` unusable for the stack, '' when nothing: the detector's
-    ``scan_fault`` or no valid return at all (every range NaN or at most 0, as drivers mark
-    a failed beam; ``inf``, nothing within range, is valid)."""
-    fault = scan_fault(scan)
-    if fault:
-        return fault
-    ranges = np.asarray(scan.ranges, float)
-    if not ((ranges > 0) | np.isposinf(ranges)).any():
-        return "no valid return (every range NaN or 0)"
-    return ""

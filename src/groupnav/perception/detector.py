@@ -100,7 +100,7 @@ MAX_POSE = 1e6  # m from the map's origin: beyond, a pose is a corrupt estimate 
 def scan_fault(scan: Scan) -> str:
     """'' for a scan the detector can use, else what is wrong with it: fewer than two beams,
     angles that are not finite or do not step one way (an ``angle_increment`` of 0 or NaN),
-    ranges that do not match the angles, or a pose that is not finite. ``detect`` returns no
+    ranges that do not match the angles, a pose that is not finite, or no valid return. ``detect`` returns no
     detections for such a scan; the caller decides what a blind step means for the robot."""
     angles, ranges, pose = scan.angles, scan.ranges, scan.pose
     if len(angles) < 2:
@@ -109,6 +109,8 @@ def scan_fault(scan: Scan) -> str:
         return f"{np.size(ranges)} ranges for {len(angles)} beam angles"
     if not all(math.isfinite(v) for v in pose) or abs(pose[0]) > MAX_POSE or abs(pose[1]) > MAX_POSE:
         return f"pose {list(map(float, pose))} is not finite or beyond {MAX_POSE:g} m"
+    if not ((ranges > 0) | np.isposinf(ranges)).any():  # drivers mark a failed beam NaN or 0
+        return "no valid return (every range NaN or 0; inf, nothing within range, is valid)"
     if _GOOD_ANGLES.get("last") is not angles:  # scans share their angle array: checked once
         if not np.isfinite(angles).all():
             return "beam angles that are not finite (angle_increment NaN?)"
