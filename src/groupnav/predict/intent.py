@@ -14,7 +14,8 @@ observed scene, each with a Gaussian spread of its endpoint that widens along th
   groups change predictions is measurable (``groupnav predict groups-ablation``).
 - Each mode is a residual path around constant velocity, a mixture weight and an
   endpoint spread. Training minimises the mixture's negative log-likelihood of the true
-  path plus the best mode's ADE (so the modes spread over the ways people go).
+  path plus the best mode's ADE (meant to spread the modes over the ways people go; the
+  term is not ablated).
 - Sample 0 (so K = 1) is the most likely mode's path; every further sample draws a mode by
   its weight and its endpoint offset from that mode's Gaussian, ramped along the path.
 """
@@ -163,7 +164,7 @@ def intent_loss(
     its endpoint, floored at ``min_sigma``), per step, plus the best mode's ADE."""
     c = net.config
     goals = None
-    if c.goal_input:  # a given goal is a noisy hint: copying it is not the optimum
+    if c.goal_input:  # a given goal is a noisy hint, so that copying it exactly does not pay
         b, n = mask.shape
         given = torch.rand(b, n, generator=generator) < c.goal_share
         noisy = future[..., -1, :] + c.goal_noise * torch.randn(b, n, 2, generator=generator)
